@@ -1,0 +1,1 @@
+"""compare: analysis of packings and the theory of random packings (Song, Wang, Makse)."""

@@ -1,0 +1,5 @@
+"""``python -m hardpack`` is the ``coordinon`` command."""
+
+from .cli import main
+
+raise SystemExit(main())

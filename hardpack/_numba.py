@@ -1,0 +1,20 @@
+"""Numba compilation flags, in one place for every kernel of the project.
+
+Every ``@njit`` kernel in hardpack, relax and compare takes its options from
+here so that caching and floating-point semantics are uniform:
+
+- ``cache=True``: compiled machine code is stored next to the module
+  (``__pycache__``) and reused by later processes, so only the first run on a
+  machine pays the compile time.
+- ``error_model="numpy"``: division by zero gives inf/nan instead of raising,
+  which removes a branch from every division in hot loops.  Kernels that can
+  divide by zero check their inputs before they are called.
+- ``fastmath`` is *off* in ``JIT``: event-driven and contact kernels need IEEE
+  semantics for ``inf`` (meaning "no event") and exact comparisons near
+  contact.  ``JIT_FAST`` allows only fused multiply-add (``"contract"``) and
+  approximate reciprocals (``"arcp"``) -- never ``nnan``/``ninf`` -- for
+  arithmetic kernels where those rewrites are harmless.
+"""
+
+JIT = dict(cache=True, nogil=True, error_model="numpy")
+JIT_FAST = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})

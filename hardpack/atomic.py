@@ -1,0 +1,49 @@
+"""Atomic file replacement: a file at its final path is always complete.
+
+Writers fill a temporary file in the destination folder, flush and fsync it,
+then ``os.replace`` it over the destination (atomic on POSIX).  If anything
+fails or the process is interrupted before the rename, the temporary file is
+removed and any earlier file at the destination is left untouched.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def atomic_path(path, suffix: str | None = None):
+    """Yield a temporary path beside ``path``; rename it to ``path`` on success.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Final destination.  Its folder must exist.
+    suffix : str, optional
+        Suffix of the temporary file (default: that of ``path``), useful for
+        libraries that infer a format from it.
+
+    Examples
+    --------
+    >>> with atomic_path("out.h5") as tmp:          # doctest: +SKIP
+    ...     write_something(tmp)
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"output folder {str(folder)!r} does not exist; create it first")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=(suffix if suffix is not None else path.suffix) + ".part",
+                               dir=folder)
+    os.close(fd)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,1 @@
+"""relax: frictional soft-sphere (Hertz–Mindlin + Coulomb) relaxation driven by scene files."""
