@@ -26,18 +26,20 @@ def _load_commands(sub):
     for ep in sorted(entry_points(group="coordinon.commands"), key=lambda e: e.name):
         if ep.name in seen:
             continue
-        try:
-            register = ep.load()
-        except (ImportError, AttributeError) as exc:  # a broken plug-in must not take the others down
+        try:  # a broken plug-in must not take the other subcommands down
+            ep.load()(sub)
+        except (ImportError, AttributeError) as exc:
             print(f"coordinon: warning: subcommand {ep.name!r} unavailable ({exc})", file=sys.stderr)
             continue
         seen.add(ep.name)
-        register(sub)
     # Running from a source tree without installation: at least hardpack's own commands.
     module = sys.modules[__name__]
     for name in _BUILTIN:
-        if name not in seen:
-            getattr(module, f"register_{name}")(sub)
+        if name not in seen and name not in sub.choices:
+            try:
+                getattr(module, f"register_{name}")(sub)
+            except ImportError as exc:
+                print(f"coordinon: warning: subcommand {name!r} unavailable ({exc})", file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -41,7 +41,7 @@ def write_lammps_data(packing: Packing, path, density: float = 1.0, atom_type: i
     if not np.isfinite(density) or density <= 0:
         raise ValueError(f"density: must be finite and > 0, got {density!r}")
     n = packing.n
-    L = packing.box
+    L = [float(x) for x in packing.box]
     lines = [
         f"LAMMPS data file written by coordinon (N={n}, phi={packing.packing_fraction:.6f}); atom_style sphere",
         "",
@@ -57,11 +57,14 @@ def write_lammps_data(packing: Packing, path, density: float = 1.0, atom_type: i
     ]
     ids = np.arange(1, n + 1)
     d = 2.0 * packing.radii
+    density = float(density)
+    # float(...)!r is the shortest string that round-trips the float64 exactly.
     body = [f"{i} {atom_type} {di!r} {density!r} {x!r} {y!r} {z!r}"
-            for i, di, (x, y, z) in zip(ids, d, packing.positions)]
+            for i, di, (x, y, z) in zip(ids.tolist(), d.tolist(), packing.positions.tolist())]
     text = "\n".join(lines + body) + "\n"
     if packing.velocities is not None:
-        vel = [f"{i} {vx!r} {vy!r} {vz!r} 0.0 0.0 0.0" for i, (vx, vy, vz) in zip(ids, packing.velocities)]
+        vel = [f"{i} {vx!r} {vy!r} {vz!r} 0.0 0.0 0.0"
+               for i, (vx, vy, vz) in zip(ids.tolist(), packing.velocities.tolist())]
         text += "\nVelocities\n\n" + "\n".join(vel) + "\n"
     with atomic_path(path) as tmp:
         Path(tmp).write_text(text)

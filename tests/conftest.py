@@ -1,0 +1,47 @@
+"""Shared fixtures.  Third-party reference data live in ../shared/validation/ (CI has it too)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared"
+VALIDATION = SHARED / "validation"
+DATA_SMALL = ROOT / "data_small"
+
+
+@pytest.fixture
+def rng():
+    """A seeded generator: every random test input is reproducible."""
+    return np.random.default_rng(20261213)
+
+
+@pytest.fixture(scope="session")
+def validation_dir():
+    if not VALIDATION.is_dir():
+        pytest.fail(f"{VALIDATION} is missing: the shared validation data must sit beside the checkout")
+    return VALIDATION
+
+
+@pytest.fixture(scope="session")
+def data_small():
+    return DATA_SMALL
+
+
+def load_lammps():
+    """Import the PyPI ``lammps`` module, preloading the MPICH library the wheel links to.
+
+    ``pip install "lammps[mpi]"`` puts ``libmpi.so.12`` (from the ``mpich`` wheel) in
+    ``<venv>/lib``, which is not on the loader path; loading it first with RTLD_GLOBAL lets
+    ``liblammps.so`` resolve it.
+    """
+    import ctypes
+    import sys
+
+    lib = Path(sys.prefix) / "lib" / "libmpi.so.12"
+    if lib.exists():
+        ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+    import lammps
+
+    return lammps

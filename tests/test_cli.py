@@ -1,0 +1,55 @@
+"""The ``coordinon`` command's own subcommands (info, export) and its dispatch."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+import hardpack
+from hardpack import Packing
+from hardpack.cli import main
+
+
+def _fcc(cells=4, a=np.sqrt(2.0)):
+    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    grid = np.array([[x, y, z] for x in range(cells) for y in range(cells) for z in range(cells)])
+    pos = (grid[:, None, :] + base[None]).reshape(-1, 3) * a
+    return Packing(pos, 0.5, cells * a, info={"seed": 0, "stop_reason": "test"})
+
+
+def test_info_reports_phi_and_contacts(tmp_path, capsys):
+    path = tmp_path / "fcc.h5"
+    _fcc().write(path)
+    assert main(["info", str(path), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["N"] == 256
+    assert abs(d["phi"] - np.pi / (3 * np.sqrt(2))) < 1e-12     # FCC close packing, 0.74048
+    assert abs(d["Z_gap1e-9"] - 12.0) < 1e-12                   # every sphere touches 12
+    assert d["rattlers_gap1e-9"] == 0
+
+
+def test_export_lammps_and_extxyz(tmp_path, capsys):
+    src = tmp_path / "fcc.h5"
+    _fcc().write(src)
+    assert main(["export", str(src), "-o", str(tmp_path / "fcc.data")]) == 0
+    assert (tmp_path / "fcc.data").read_text().count("\n") > 256
+    assert main(["export", str(src), "-o", str(tmp_path / "fcc.extxyz")]) == 0
+    assert hardpack.read(tmp_path / "fcc.extxyz").n == 256
+
+
+def test_errors_are_messages_not_tracebacks(tmp_path, capsys):
+    assert main(["info", str(tmp_path / "missing.h5")]) == 2
+    assert "no such packing file" in capsys.readouterr().err
+    src = tmp_path / "fcc.h5"
+    _fcc().write(src)
+    assert main(["export", str(src), "-o", str(tmp_path / "x.pdb")]) == 2
+    assert "unknown suffix '.pdb'" in capsys.readouterr().err
+
+
+def test_python_m_hardpack_is_the_same_command(tmp_path):
+    src = tmp_path / "fcc.h5"
+    _fcc().write(src)
+    out = subprocess.run([sys.executable, "-m", "hardpack", "info", str(src)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "phi" in out.stdout and "256" in out.stdout
