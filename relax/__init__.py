@@ -1,1 +1,25 @@
-"""relax: frictional soft-sphere (Hertz–Mindlin + Coulomb) relaxation driven by scene files."""
+"""relax: frictional soft-sphere (Hertz–Mindlin + Coulomb) relaxation driven by scene files.
+
+Public API
+----------
+Scene
+    A validated scene (``Scene.from_toml(path)``).
+run
+    ``run(scene, packing=None, *, mu=None, checkpoint=None, resume=False, progress=True) -> Packing``.
+Material
+    Grain material (glass-bead defaults).
+SceneError
+    Raised for invalid scene files (names file, line, key and the allowed values).
+"""
+
+from .material import Material
+from .scene import Scene, SceneError
+
+
+def run(scene, packing=None, **kwargs):
+    """Relax a packing under a scene; see :func:`relax.driver.run`."""
+    from .driver import run as _run
+    return _run(scene, packing, **kwargs)
+
+
+__all__ = ["Scene", "SceneError", "Material", "run"]

@@ -1,0 +1,143 @@
+"""Sweep engine cost: Dask overhead per run, and the shipped smoke sweep end to end.
+
+What a user compares with: running the same runs one after another in a plain Python loop
+(``overhead`` table: the engine's cost per run over a bare ``runner(spec)`` call), and the
+<2 minute CI target of ``sweeps/smoke.toml`` (``--smoke``).
+
+    .venv/bin/python benchmarks/bench_sweep.py            # engine overhead only (~1 min)
+    .venv/bin/python benchmarks/bench_sweep.py --smoke    # + the real smoke sweep (~2 min)
+
+Prints a table and writes ``benchmarks/results/bench_sweep.json`` with the machine
+(``platform``, ``os.cpu_count()``, load average before and after).  Numbers were taken on a
+shared 2-core machine with other work running: read them with the recorded load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def sleep_runner(spec):
+    """A stand-in run: ``options['sleep']`` seconds of waiting, then a random packing of N spheres."""
+    import hardpack
+
+    time.sleep(spec.options.get("sleep", 0.0))
+    rng = np.random.default_rng([spec.seed, spec.n])
+    info = {} if spec.kind == "ls" else {"converged": True}
+    return hardpack.Packing(rng.random((spec.n, 3)) * 10.0, 0.2, 10.0, info=info)
+
+
+SWEEP = """
+[sweep]
+name = "bench"
+n = [50]
+seeds = {seeds}
+mu = [0, 0.01, 0.1, 1, "inf"]
+runner = "compare.sweepfile:mu_label"
+[generator]
+sleep = {sleep}
+[relax.options]
+sleep = {sleep}
+[analysis]
+enabled = false
+report = false
+[dask]
+retries = 0
+"""
+
+
+def overhead(workers: int = 2) -> tuple[float, list[dict]]:
+    """(LocalCluster start-up s, one row per stand-in run length)."""
+    from compare.sweep import _make_client, execute_run, run_sweep
+    from compare.sweepfile import expand_runs, parse_sweep
+
+    rows = []
+    cfg0 = parse_sweep(SWEEP.format(seeds=[1], sleep=0.0))
+    t0 = time.perf_counter()
+    with _make_client(cfg0, None, workers) as client:
+        startup = time.perf_counter() - t0
+        for sleep in (0.0, 0.5):
+            cfg = parse_sweep(SWEEP.format(seeds=list(range(1, 5)), sleep=sleep))
+            specs = expand_runs(cfg)
+            with tempfile.TemporaryDirectory() as tmp:
+                (Path(tmp) / "serial" / "packings").mkdir(parents=True)
+                t0 = time.perf_counter()
+                for s in specs:  # the plain loop: the same runs, the same file writes, no Dask
+                    execute_run(s, sleep_runner, None, {}, str(Path(tmp) / "serial"))
+                serial = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                res = run_sweep(cfg, outdir=Path(tmp) / "dask", runner=sleep_runner, analyzer=None,
+                                client=client, stream=io.StringIO(), report=False)
+                dask_wall = time.perf_counter() - t0
+                assert res.exit_status == 0
+            ideal = serial / workers
+            rows.append({"runs": len(specs), "sleep_s": sleep, "workers": workers, "serial_loop_s": serial,
+                         "dask_sweep_s": dask_wall, "ideal_parallel_s": ideal,
+                         "overhead_per_run_s": (dask_wall - ideal) / len(specs)})
+    return startup, rows
+
+
+def smoke(workers: int = 2) -> dict:
+    from compare.sweep import read_index, run_sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = run_sweep(ROOT / "sweeps" / "smoke.toml", outdir=Path(tmp) / "smoke", workers=workers,
+                        stream=io.StringIO())
+        wall = time.perf_counter() - t0
+        rows = read_index(Path(tmp) / "smoke")
+    return {"sweep": "sweeps/smoke.toml", "workers": workers, "wall_s": wall, "exit_status": res.exit_status,
+            "report": res.report is not None, "report_error": res.report_error,
+            "runs": [{"id": r["id"], "status": r["status"], "wall_s": r["wall_s"],
+                      "phi": (r["analysis"] or {}).get("phi"), "Z": (r["analysis"] or {}).get("Z")}
+                     for r in rows]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="also time the real smoke sweep")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = {"benchmark": "bench_sweep", "platform": platform.platform(), "python": sys.version.split()[0],
+           "cpu_count": os.cpu_count(), "loadavg_before": os.getloadavg()}
+    out["cluster_startup_s"], out["overhead"] = overhead(args.workers)
+    print(f"LocalCluster start-up ({args.workers} worker processes): {out['cluster_startup_s']:.2f} s")
+    print(f"{'runs':>5} {'sleep/run':>9} {'serial loop':>11} {'dask sweep':>10} {'ideal':>7} {'overhead/run':>12}")
+    for r in out["overhead"]:
+        print(f"{r['runs']:5d} {r['sleep_s']:8.2f}s {r['serial_loop_s']:10.2f}s {r['dask_sweep_s']:9.2f}s "
+              f"{r['ideal_parallel_s']:6.2f}s {r['overhead_per_run_s']:11.3f}s")
+    if args.smoke:
+        out["smoke"] = smoke(args.workers)
+        s = out["smoke"]
+        print(f"\nsmoke sweep: {s['wall_s']:.1f} s wall with {s['workers']} workers, exit status {s['exit_status']}")
+        for r in s["runs"]:
+            phi = f"{r['phi']:.4f}" if r["phi"] is not None else "-"
+            z = f"{r['Z']:.3f}" if r["Z"] is not None else "-"
+            print(f"  {r['id']:22s} {r['status']:11s} {r['wall_s'] or 0:7.1f} s  phi={phi} Z={z}")
+    out["loadavg_after"] = os.getloadavg()
+    print(f"\nmachine: {out['platform']}, {out['cpu_count']} cores, load average before "
+          f"{out['loadavg_before'][0]:.2f}, after {out['loadavg_after'][0]:.2f}")
+    RESULTS.mkdir(exist_ok=True)
+    from hardpack.atomic import atomic_path
+
+    with atomic_path(RESULTS / "bench_sweep.json") as tmp:
+        Path(tmp).write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {RESULTS / 'bench_sweep.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

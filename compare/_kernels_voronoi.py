@@ -1,0 +1,231 @@
+"""Numba kernels for Eq. (vor1) and Eq. (vor2): ray lengths to the Voronoi boundary.
+
+Every kernel takes arrays and scalars only.  The neighbour geometry of each
+particle ``i`` is given in CSR form: rows ``start[i]:start[i+1]`` of ``unit``
+(M, 3) hold the unit vectors r̂_ij of its candidate neighbours and ``offset``
+(M,) the distance from particle i to the plane that separates it from j
+along r̂_ij (r_ij / 2 for the Voronoi bisector of Eq. (vor1)).  Along a
+direction ŝ the cell boundary lies at
+
+    ρ_i(ŝ) = min_{j : ŝ·r̂_ij > 0} offset_ij / (ŝ·r̂_ij),
+
+which is Eq. (vor1)'s ``r_ij / (2 ŝ·r̂_ij)`` for the bisector offset.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hardpack._numba import JIT, JIT_FAST
+
+
+@njit(**JIT_FAST)
+def _ray(start, unit, offset, i, sx, sy, sz):
+    best = np.inf
+    for m in range(start[i], start[i + 1]):
+        c = sx * unit[m, 0] + sy * unit[m, 1] + sz * unit[m, 2]
+        if c > 0.0:
+            t = offset[m] / c
+            if t < best:
+                best = t
+    return best
+
+
+@njit(**JIT_FAST)
+def cell_volumes(start, unit, offset, dirs, weights):
+    """Quadrature of Eq. (vor1): V_i = (1/3) Σ_k w_k ρ_i(ŝ_k)³ with Σ_k w_k = 4π.
+
+    Parameters
+    ----------
+    start : int64 (N + 1,)
+    unit : float64 (M, 3)
+    offset : float64 (M,)
+    dirs : float64 (K, 3)
+        Unit directions ŝ_k.
+    weights : float64 (K,)
+        Solid-angle weights, summing to 4π.
+
+    Returns
+    -------
+    vol : float64 (N,)
+        Cell volumes, length unit cubed.  ``inf`` when some direction has no
+        bounding plane (the candidate list is incomplete).
+    reach : float64 (N,)
+        Largest ray length max_k ρ_i(ŝ_k): with candidates limited to centre
+        distances below r_c the result is exact only if reach ≤ r_c / 2.
+    """
+    n = start.shape[0] - 1
+    k = dirs.shape[0]
+    vol = np.empty(n)
+    reach = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        far = 0.0
+        for q in range(k):
+            r = _ray(start, unit, offset, i, dirs[q, 0], dirs[q, 1], dirs[q, 2])
+            acc += weights[q] * r * r * r
+            if r > far:
+                far = r
+        vol[i] = acc / 3.0
+        reach[i] = far
+    return vol, reach
+
+
+@njit(**JIT_FAST)
+def ray_lengths(start, unit, offset, dirs):
+    """ρ_i(ŝ) for one direction per particle: ``dirs`` has shape (N, 3).
+
+    Returns
+    -------
+    float64 (N,)
+        Distance from particle i to its Voronoi boundary along ``dirs[i]``,
+        the radius of the sphere of Eq. (vor2)'s orientational volume W_i^s.
+    """
+    n = start.shape[0] - 1
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = _ray(start, unit, offset, i, dirs[i, 0], dirs[i, 1], dirs[i, 2])
+    return out
+
+
+@njit(**JIT)
+def halfspace_volumes(start, unit, offset, tol):
+    """Exact volume of each cell {x : x·û_m ≤ d_m for its planes m}, in float64.
+
+    Vertices are the intersections of plane triples that satisfy every other
+    plane (within ``tol``, length unit); each face polygon is the set of vertices
+    on its plane, ordered by angle about their centroid; the volume is the sum
+    of pyramids (1/3) d_m A_m.  Degenerate vertices (more than three planes,
+    as in FCC) appear several times and add zero-length edges only.  A plane
+    identical to an earlier one (same û and d within ``tol``) is skipped.
+
+    Parameters
+    ----------
+    start : int64 (N + 1,)
+    unit : float64 (M, 3)
+    offset : float64 (M,)
+        d_m > 0: the centre lies strictly inside every half-space.
+    tol : float
+        Length tolerance of "vertex on plane" and "vertex inside".
+
+    Returns
+    -------
+    vol : float64 (N,)
+        Cell volumes; ``nan`` when a cell has fewer than 4 planes or is unbounded
+        (its vertices do not close a polytope).
+    """
+    n = start.shape[0] - 1
+    vol = np.empty(n)
+    for i in range(n):
+        a, b = start[i], start[i + 1]
+        m = b - a
+        if m < 4:
+            vol[i] = np.nan
+            continue
+        u = unit[a:b]
+        d = offset[a:b]
+        skip = np.zeros(m, dtype=np.bool_)
+        for p in range(m):
+            for q in range(p):
+                if (not skip[q] and abs(u[p, 0] - u[q, 0]) < 1e-12 and abs(u[p, 1] - u[q, 1]) < 1e-12
+                        and abs(u[p, 2] - u[q, 2]) < 1e-12 and abs(d[p] - d[q]) < tol):
+                    skip[p] = True
+                    break
+        nmax = m * (m - 1) * (m - 2) // 6
+        verts = np.empty((nmax, 3))
+        nv = 0
+        for p in range(m):
+            if skip[p]:
+                continue
+            for q in range(p + 1, m):
+                if skip[q]:
+                    continue
+                # c = u_p × u_q
+                c0 = u[p, 1] * u[q, 2] - u[p, 2] * u[q, 1]
+                c1 = u[p, 2] * u[q, 0] - u[p, 0] * u[q, 2]
+                c2 = u[p, 0] * u[q, 1] - u[p, 1] * u[q, 0]
+                for r in range(q + 1, m):
+                    if skip[r]:
+                        continue
+                    det = c0 * u[r, 0] + c1 * u[r, 1] + c2 * u[r, 2]
+                    if abs(det) < 1e-12:
+                        continue
+                    # x = (d_p (u_q × u_r) + d_q (u_r × u_p) + d_r (u_p × u_q)) / det
+                    x0 = (d[p] * (u[q, 1] * u[r, 2] - u[q, 2] * u[r, 1])
+                          + d[q] * (u[r, 1] * u[p, 2] - u[r, 2] * u[p, 1]) + d[r] * c0) / det
+                    x1 = (d[p] * (u[q, 2] * u[r, 0] - u[q, 0] * u[r, 2])
+                          + d[q] * (u[r, 2] * u[p, 0] - u[r, 0] * u[p, 2]) + d[r] * c1) / det
+                    x2 = (d[p] * (u[q, 0] * u[r, 1] - u[q, 1] * u[r, 0])
+                          + d[q] * (u[r, 0] * u[p, 1] - u[r, 1] * u[p, 0]) + d[r] * c2) / det
+                    inside = True
+                    for s in range(m):
+                        if x0 * u[s, 0] + x1 * u[s, 1] + x2 * u[s, 2] > d[s] + tol:
+                            inside = False
+                            break
+                    if inside:
+                        verts[nv, 0] = x0
+                        verts[nv, 1] = x1
+                        verts[nv, 2] = x2
+                        nv += 1
+        if nv < 4:
+            vol[i] = np.nan
+            continue
+        total = 0.0
+        idx = np.empty(nv, dtype=np.int64)
+        ang = np.empty(nv)
+        for p in range(m):
+            if skip[p]:
+                continue
+            k = 0
+            cx = cy = cz = 0.0
+            for v in range(nv):
+                h = verts[v, 0] * u[p, 0] + verts[v, 1] * u[p, 1] + verts[v, 2] * u[p, 2] - d[p]
+                if abs(h) <= tol:
+                    idx[k] = v
+                    cx += verts[v, 0]
+                    cy += verts[v, 1]
+                    cz += verts[v, 2]
+                    k += 1
+            if k < 3:
+                continue
+            cx /= k
+            cy /= k
+            cz /= k
+            # in-plane basis e1 ⟂ u, e2 = u × e1
+            if abs(u[p, 0]) < 0.9:
+                t0, t1, t2 = 1.0, 0.0, 0.0
+            else:
+                t0, t1, t2 = 0.0, 1.0, 0.0
+            e0 = t1 * u[p, 2] - t2 * u[p, 1]
+            e1 = t2 * u[p, 0] - t0 * u[p, 2]
+            e2 = t0 * u[p, 1] - t1 * u[p, 0]
+            en = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            e0 /= en
+            e1 /= en
+            e2 /= en
+            f0 = u[p, 1] * e2 - u[p, 2] * e1
+            f1 = u[p, 2] * e0 - u[p, 0] * e2
+            f2 = u[p, 0] * e1 - u[p, 1] * e0
+            for t in range(k):
+                v = idx[t]
+                dx = verts[v, 0] - cx
+                dy = verts[v, 1] - cy
+                dz = verts[v, 2] - cz
+                ang[t] = np.arctan2(dx * f0 + dy * f1 + dz * f2, dx * e0 + dy * e1 + dz * e2)
+            order = np.argsort(ang[:k])
+            area2 = 0.0
+            for t in range(k):
+                v = idx[order[t]]
+                w = idx[order[(t + 1) % k]]
+                ax = verts[v, 0] - cx
+                ay = verts[v, 1] - cy
+                az = verts[v, 2] - cz
+                bx = verts[w, 0] - cx
+                by = verts[w, 1] - cy
+                bz = verts[w, 2] - cz
+                area2 += ((ay * bz - az * by) * u[p, 0] + (az * bx - ax * bz) * u[p, 1]
+                          + (ax * by - ay * bx) * u[p, 2])
+            total += d[p] * 0.5 * abs(area2) / 3.0
+        vol[i] = total
+    return vol

@@ -1,0 +1,179 @@
+"""One table row per packing: everything the paper predicts, measured.
+
+:func:`analyze` shares one neighbour search between g_z (Eq. (dgz)), the
+coordination numbers and the rattlers, then computes the exact Voronoi cells
+(freud) and Eq. (vor1)/(vor2) by quadrature, and places the packing in the
+phase diagram (Eq. (partition)).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import theory
+from ._checks import as_packing, check_distinct, check_positive
+from ._progress import Progress
+from .coordination import Coordination
+from .gz import GZ
+
+#: Keys of the row returned by :func:`analyze`, in table order.
+ROW_KEYS = ("file", "N", "phi", "Z", "Z_source", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "Z_forces", "z",
+            "n_rattlers", "ws_mean", "ws_theory", "vvor_mean", "vvor_reduced_mean", "vquad_rel_err",
+            "k_gamma", "mu", "protocol", "X_estimate", "phi_theory_z", "dr", "contact_tol", "h_z")
+
+
+def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: float = 1.2,
+            n_directions: int = 400, min_contacts: int = 4, force_tol: float = 0.0,
+            h_z: float = theory.H_Z_DEFAULT, seed: int | None = 0, progress: bool = True,
+            details: bool = False):
+    """Measure one packing.
+
+    Parameters
+    ----------
+    packing : hardpack.Packing or path
+    dr : float
+        Δr of the geometrical coordination z = g_z(Δr), Eq. (dgz) (paper: 0.04).
+    contact_tol : float
+        Relative gap counted as a contact for hard spheres (and in g_z(0)).
+    dr_max : float
+        Largest Δr of the g_z curve (the box must exceed 2 (1 + dr_max) σ_max).
+    n_directions : int
+        Quadrature directions for Eq. (vor1) (accuracy/time table in docs/analysis.md).
+    min_contacts : int
+        Rattler rule (fewer contacts with non-rattlers → rattler).
+    force_tol : float
+        Force threshold of the contact table (force unit of the file).
+    h_z : float
+        Constant of Eq. (g) used for the compactivity estimate.
+    seed : int or None
+        Seed of the direction set.
+    progress : bool
+        Progress lines on stderr for long analyses.
+    details : bool
+        Also return the arrays behind the row (for reports).
+
+    Returns
+    -------
+    row : dict
+        Keys :data:`ROW_KEYS` plus ``timings`` (seconds per stage).  ``Z`` is
+        the mechanical coordination (forces if the packing has a contact
+        table, else contact tolerance; rattlers excluded); ``Z_gz0`` = g_z(0)
+        over all particles; ``z`` = g_z(dr); ``ws_mean`` = ⟨w^s⟩ of Eq. (vor2);
+        ``ws_theory`` = 2√3/z (Eq. (hamil)); ``vvor_mean`` mean exact Voronoi
+        volume (length³); ``k_gamma`` Aste's k; ``X_estimate`` compactivity
+        (units of V_g) from (Z, φ); ``mu``/``protocol`` copied from ``info``.
+    details : dict, only if ``details=True``
+        ``gz`` (:class:`GZ`), ``coordination``, ``voronoi``, ``quadrature`` objects.
+    """
+    from .voronoi import Voronoi, VoronoiQuadrature, kgamma_fit  # numba, freud: only when used
+
+    name = str(packing) if not hasattr(packing, "positions") else packing.info.get("source", "")
+    p = as_packing(packing)
+    for key, val in (("dr", dr), ("contact_tol", contact_tol)):
+        check_positive(key, val, allow_zero=True)
+    check_positive("dr_max", dr_max)
+    if dr > dr_max:
+        raise ValueError(f"dr: {dr} exceeds dr_max={dr_max}; raise dr_max")
+    if p.n < 2:
+        raise ValueError(f"packing: N={p.n}; analysis needs at least 2 particles")
+    check_distinct(p)
+    prog = Progress(f"analyze {Path(name).name or 'packing'}", enabled=progress)
+    timings = {}
+
+    t = time.perf_counter()
+    from hardpack import near_pairs
+    reach = max(dr_max, dr, contact_tol) + contact_tol
+    try:
+        i, j, gap, _ = near_pairs(p.positions, p.radii, p.box, reach, relative=True)
+    except ValueError as exc:
+        raise ValueError(f"dr_max: {exc} (g_z up to dr_max={dr_max} needs a box wider than "
+                         f"2(1 + dr_max) contact distances; pass a smaller dr_max)") from None
+    order = np.argsort(gap, kind="stable")
+    sg = gap[order]
+    gz = GZ(dr_max=dr_max, contact_tol=contact_tol).compute(p, gaps=sg)
+    timings["gz"] = time.perf_counter() - t
+    prog.say("g_z done")
+
+    t = time.perf_counter()
+    near = gap <= max(dr, contact_tol)
+    coord = Coordination(dr=dr, contact_tol=contact_tol, min_contacts=min_contacts, force_tol=force_tol)
+    coord.compute(p, pairs=(i[near], j[near], gap[near]))
+    timings["rattlers"] = time.perf_counter() - t
+    prog.say("coordination done")
+
+    t = time.perf_counter()
+    prog.say("Voronoi cells (freud) ...")
+    vor = Voronoi(progress=progress).compute(p)
+    timings["voronoi"] = time.perf_counter() - t
+    prog.say("Voronoi cells done")
+
+    t = time.perf_counter()
+    quad = VoronoiQuadrature(n_directions=n_directions, seed=seed, progress=progress).compute(p, voronoi=vor)
+    timings["ws"] = time.perf_counter() - t
+    prog.say("Eq. (vor1) quadrature done")
+
+    vred = vor.reduced_volumes
+    kg = kgamma_fit(vred) if p.n >= 2 else {"k": float("nan")}
+    Z = coord.Z
+    phi = p.packing_fraction
+    z = coord.z
+    row = {
+        "file": name,
+        "N": p.n,
+        "phi": phi,
+        "Z": Z,
+        "Z_source": coord.Z_source,
+        "Z_gz0": coord.Z_gz0,
+        "Z_minus_Z_gz0": coord.Z_minus_Z_gz0,
+        "Z_hard": coord.Z_hard,
+        "Z_forces": coord.Z_forces,
+        "z": z,
+        "n_rattlers": coord.n_rattlers,
+        "ws_mean": quad.ws_mean,
+        "ws_theory": theory.SQRT3_2 / z if z > 0 else float("inf"),
+        "vvor_mean": float(vor.volumes.mean()),
+        "vvor_reduced_mean": float(vred.mean()),
+        "vquad_rel_err": float(np.mean(np.abs(quad.volumes / vor.volumes - 1.0))),
+        "k_gamma": kg["k"],
+        "mu": _scalar(p.info.get("mu", p.contacts_attrs.get("mu"))),
+        "protocol": p.info.get("protocol"),
+        "X_estimate": (theory.estimate_compactivity(Z, phi, h_z) if math.isfinite(Z) else float("nan")),
+        "phi_theory_z": theory.phi_of_z(z) if z > 0 else float("nan"),
+        "dr": float(dr),
+        "contact_tol": float(contact_tol),
+        "h_z": float(h_z),
+        "timings": timings,
+    }
+    if details:
+        return row, {"gz": gz, "coordination": coord, "voronoi": vor, "quadrature": quad, "packing": p}
+    return row
+
+
+def _scalar(v):
+    if v is None:
+        return None
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def format_table(rows, keys=("file", "N", "phi", "Z", "Z_gz0", "z", "n_rattlers", "ws_mean", "ws_theory",
+                             "vvor_mean", "k_gamma", "mu", "protocol", "X_estimate")) -> str:
+    """A fixed-width text table of :func:`analyze` rows (one line per packing)."""
+    def fmt(v):
+        if v is None:
+            return "-"
+        if isinstance(v, float):
+            return f"{v:.5g}"
+        return str(v)
+
+    cells = [[fmt(r.get(k)) if k != "file" else (Path(str(r.get(k))).name or "-") for k in keys] for r in rows]
+    widths = [max(len(k), *(len(c[n]) for c in cells)) for n, k in enumerate(keys)]
+    head = "  ".join(k.ljust(w) for k, w in zip(keys, widths))
+    lines = [head, "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(cell, widths)) for cell in cells]
+    return "\n".join(lines)

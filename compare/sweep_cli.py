@@ -1,0 +1,42 @@
+"""``coordinon sweep``: run or resume a μ-sweep on Dask (see docs/sweeps.md).
+
+Imports here stay light: Dask, numba and the stages load only when the command runs.
+"""
+
+from __future__ import annotations
+
+
+def _cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+    from .sweepfile import load_sweep
+
+    config = load_sweep(args.sweep_file)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    result = run_sweep(config, outdir=args.output, resume=args.resume, scheduler=args.scheduler,
+                       workers=args.workers, report=False if args.no_report else None,
+                       progress=not args.quiet)
+    print(f"sweep {config.name}: {len(result.done)}/{len(result.rows)} runs finished, "
+          f"{len(result.failed)} failed; index {result.index_path}"
+          + (f"; report {result.report}" if result.report else ""))
+    return result.exit_status
+
+
+def register(subparsers) -> None:
+    """Add the ``sweep`` subcommand."""
+    p = subparsers.add_parser(
+        "sweep", help="run a sweep over N, seeds, protocols and μ on Dask (resumable)",
+        description="Generate, relax and analyse every run of a sweep file as Dask tasks, write one packing "
+                    "file per run and the sweep index, then draw the report. Exit status 1 if any run failed.")
+    p.add_argument("sweep_file", help="sweep file (TOML), e.g. sweeps/paper.toml")
+    p.add_argument("-o", "--output", default=None,
+                   help="output folder (default: [sweep] output of the file, else runs/<name>)")
+    p.add_argument("--resume", action="store_true",
+                   help="skip finished runs, redo missing or broken ones (needed when the folder holds runs)")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="address of a running Dask scheduler, e.g. tcp://host:8786 (default: a LocalCluster)")
+    p.add_argument("--workers", type=int, default=None, metavar="K",
+                   help="LocalCluster worker processes, one thread each (default: [dask] workers, 2)")
+    p.add_argument("--no-report", action="store_true", help="do not draw the report at the end")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=_cmd_sweep)

@@ -1,0 +1,554 @@
+"""The sweep file: a TOML description of a μ-sweep, parsed, validated and expanded into runs.
+
+A sweep is the cross product N × seed × protocol × μ.  Each element is one *run*
+(one relaxed packing); RCP runs additionally depend on one shared
+Lubachevsky–Stillinger (LS) packing per (N, seed), which is its own run of kind
+``"ls"``.  Every key of the file is documented in ``docs/sweeps.md``.
+
+Validation happens here, before any work: an unknown key, a wrong type or a
+value out of range raises :class:`SweepFileError`, whose message names the key,
+the allowed values and the line of the file.
+
+Friction μ = ∞ is written ``"inf"`` in the file.  The relaxer integrates a
+finite Coulomb cap, so ∞ is mapped to the finite value ``mu_inf`` (default
+1e6, i.e. a cap 10^6 × F_n that no contact reaches in a static packing); run
+ids and the index keep the label ``inf`` and record the finite value used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib
+import json
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+PROTOCOLS = ("rcp", "rlp")
+KINDS = ("ls", "rcp", "rlp")
+DEFAULT_RUNNER = "compare.sweep:pipeline_runner"
+DEFAULT_MU_INF = 1e6
+
+# table -> {key: (expected type description, default)}
+_SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
+    "sweep": {
+        "name": ("string", None),
+        "output": ("string (folder)", None),
+        "n": ("integer >= 2 or list of them", None),
+        "seeds": ("integer >= 0 or list of them", None),
+        "mu": ('list of numbers >= 0 or "inf"', None),
+        "mu_inf": ("finite number > 0", DEFAULT_MU_INF),
+        "protocols": (f"list of {list(PROTOCOLS)}", list(PROTOCOLS)),
+        "runner": ('string "package.module:function"', DEFAULT_RUNNER),
+        "allow_unconverged": ("boolean", False),
+    },
+    "generator": {},   # free keyword arguments of hardpack.generate (checked against its signature)
+    "relax": {
+        "rcp_scene": ("string (path, relative to the sweep file)", None),
+        "rlp_scene": ("string (path, relative to the sweep file)", None),
+        "options": ("table of keyword arguments of relax.run", {}),
+    },
+    "analysis": {
+        "enabled": ("boolean", True),
+        "options": ("table of keyword arguments of compare.analyze", {}),
+        "report": ("boolean", True),
+    },
+    "dask": {
+        "workers": ("integer >= 1", 2),
+        "threads_per_worker": ("integer >= 1", 1),
+        "retries": ("integer >= 0", 1),
+        "allowed_failures": ("integer >= 0", 3),
+        "scheduler": ('string "tcp://host:port" or ""', ""),
+        "memory_limit": ('string like "4GiB" or "auto"', "auto"),
+    },
+}
+_REQUIRED = {("sweep", "n"), ("sweep", "seeds"), ("sweep", "mu")}
+
+
+class SweepFileError(ValueError):
+    """A sweep file is malformed; the message names the key, the allowed values and the line."""
+
+
+# ----------------------------------------------------------------- locating keys
+def _line_of(text: str, table: str, key: str | None = None) -> int | None:
+    """1-based line of ``key`` inside ``[table]`` (or of the table header), None if not found."""
+    current = ""
+    header = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-\" ]+?)\s*\]\s*(#.*)?$")
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        m = header.match(line)
+        if m:
+            current = m.group(1).replace('"', "").replace(" ", "")
+            if key is None and current == table:
+                return lineno
+            continue
+        if key is not None:
+            # a key of a sub-table, e.g. options, may be written as "[relax.options]" or "options.x = "
+            if current == table and re.match(rf"^\s*\"?{re.escape(key)}\"?\s*[=.]", line):
+                return lineno
+            if current == "" and re.match(rf"^\s*{re.escape(table)}\.{re.escape(key)}\s*=", line):
+                return lineno
+    if key is not None:
+        return _line_of(text, f"{table}.{key}")
+    return None
+
+
+def _err(path, text, table, key, message) -> SweepFileError:
+    line = _line_of(text, table, key) if text is not None else None
+    where = f"{path}" + (f", line {line}" if line else "")
+    name = f"[{table}] {key}" if key else f"[{table}]"
+    return SweepFileError(f"{where}: {name}: {message}")
+
+
+# ------------------------------------------------------------------- the config
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """A validated sweep file.
+
+    Attributes
+    ----------
+    path : Path or None
+        The sweep file (None for a config built from a string).
+    name : str
+        Sweep name (default: the file stem).
+    output : Path
+        Output folder (relative paths are relative to the current directory).
+    n : tuple of int
+        Particle numbers N.
+    seeds : tuple of int
+        Seeds; the LS packing and the RLP random start of seed s use seed s.
+    mu : tuple of float
+        Friction coefficients (``math.inf`` allowed).
+    mu_inf : float
+        Finite μ passed to the relaxer for μ = ∞.
+    protocols : tuple of str
+        Subset of ``("rcp", "rlp")``.
+    runner : str
+        ``"module:function"`` of the run function (see :func:`compare.sweep.pipeline_runner`).
+    allow_unconverged : bool
+        If False (default), a relaxation that reports ``converged = False`` counts
+        against the exit status.
+    generator : dict
+        Keyword arguments of ``hardpack.generate`` for the shared LS packings.
+    rcp_scene, rlp_scene : Path or None
+        Scene files of the two protocols (absolute).
+    relax_options : dict
+        Extra keyword arguments of ``relax.run``.
+    analysis : bool
+        Analyse each packing with ``compare.analyze``.
+    analysis_options : dict
+        Keyword arguments of ``compare.analyze``.
+    report : bool
+        Draw the report with ``compare.report`` at the end.
+    dask : dict
+        ``workers``, ``threads_per_worker``, ``retries``, ``allowed_failures``,
+        ``scheduler``, ``memory_limit``.
+    """
+
+    path: Path | None
+    name: str
+    output: Path
+    n: tuple
+    seeds: tuple
+    mu: tuple
+    mu_inf: float
+    protocols: tuple
+    runner: str
+    allow_unconverged: bool
+    generator: dict
+    rcp_scene: Path | None
+    rlp_scene: Path | None
+    relax_options: dict
+    analysis: bool
+    analysis_options: dict
+    report: bool
+    dask: dict
+
+    def mu_value(self, mu: float) -> float:
+        """The finite μ handed to the relaxer (``mu_inf`` for ∞)."""
+        return self.mu_inf if math.isinf(mu) else float(mu)
+
+    def to_dict(self) -> dict:
+        """A JSON-able summary (μ = ∞ written as ``"inf"``)."""
+        d = dataclasses.asdict(self)
+        for k in ("path", "output", "rcp_scene", "rlp_scene"):
+            d[k] = None if d[k] is None else str(d[k])
+        d["mu"] = [mu_label(m) if math.isinf(m) else m for m in self.mu]
+        for k in ("n", "seeds", "protocols"):
+            d[k] = list(d[k])
+        return d
+
+
+def mu_label(mu: float) -> str:
+    """The μ part of a run id: ``0``, ``0.001``, ``10``, ``inf``."""
+    return "inf" if math.isinf(mu) else format(float(mu), "g")
+
+
+def _int_list(value, path, text, key, minimum):
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise _err(path, text, "sweep", key, "must not be empty")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+            raise _err(path, text, "sweep", key,
+                       f"expected {_SCHEMA['sweep'][key][0]}, got {v!r}")
+    if len(set(values)) != len(values):
+        raise _err(path, text, "sweep", key, f"duplicate values in {values}")
+    return tuple(values)
+
+
+def _mu_list(value, path, text):
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise _err(path, text, "sweep", "mu", "must not be empty")
+    out = []
+    for v in values:
+        if isinstance(v, str) and v.strip().lower() in ("inf", "infinity"):
+            out.append(math.inf)
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise _err(path, text, "sweep", "mu",
+                       f'expected numbers >= 0 or "inf" (for μ = ∞), got {v!r}')
+        out.append(float(v))
+    labels = [mu_label(m) for m in out]
+    dup = sorted({x for x in labels if labels.count(x) > 1})
+    if dup:
+        raise _err(path, text, "sweep", "mu", f"values {dup} appear twice (μ is labelled with 6 significant digits)")
+    return tuple(out)
+
+
+def _check_type(path, text, table, key, value):
+    kind = _SCHEMA[table][key][0]
+    ok = True
+    if kind.startswith("string"):
+        ok = isinstance(value, str)
+    elif kind == "boolean":
+        ok = isinstance(value, bool)
+    elif kind.startswith("integer"):
+        lo = 1 if ">= 1" in kind else 0
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= lo
+    elif kind.startswith("table"):
+        ok = isinstance(value, dict)
+    elif kind.startswith("finite number"):
+        ok = (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+              and value > 0)
+    if not ok:
+        raise _err(path, text, table, key, f"expected {kind}, got {value!r}")
+
+
+def _check_signature(path, text, table, key, options: dict, target: str, fixed: tuple = ()):
+    """Reject keyword arguments that ``target`` ("module:function") does not accept."""
+    import inspect
+
+    fn = _import_target(target)
+    if fn is None:
+        return
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    allowed = sorted(k for k, p in params.items()
+                     if p.kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+                     and k not in fixed)
+    for k in options:
+        if k in fixed or k not in allowed:
+            shown = k if key is None else f"{key}.{k}"
+            raise _err(path, text, table, k if key is None else key,
+                       f"{shown!r} is not an argument of {target.replace(':', '.')}"
+                       + (" that a sweep may set (the sweep sets it per run)" if k in fixed else "")
+                       + f"; allowed: {[a for a in allowed if a not in fixed]}")
+
+
+def _check_scene(path: Path, protocol: str) -> str | None:
+    """Read a scene with relax.Scene.from_toml; a problem as text, None if fine or relax is missing."""
+    try:
+        from relax import Scene
+    except ImportError:
+        return None
+    try:
+        scene = Scene.from_toml(path)
+    except (ValueError, TypeError, OSError) as exc:
+        return f"the scene is invalid: {exc}"
+    if scene.protocol != protocol:
+        return f"scene {str(path)!r} has protocol {scene.protocol!r}, expected {protocol!r}"
+    if protocol == "rlp" and scene.phi_init is None:
+        return (f"scene {str(path)!r} needs a random start (input.phi, the initial packing fraction); "
+                "the sweep sets input.n and input.seed")
+    return None
+
+
+def _import_target(target: str):
+    """Import ``"module:function"``; None if the module is not importable (yet)."""
+    module, _, attr = target.partition(":")
+    try:
+        mod = importlib.import_module(module)
+    except ImportError:
+        return None
+    return getattr(mod, attr, None)
+
+
+def resolve_runner(spec: str):
+    """Import a runner ``"package.module:function"`` and return the callable.
+
+    Raises
+    ------
+    SweepFileError
+        If the string is malformed, the module cannot be imported or the function is missing.
+    """
+    module, sep, attr = spec.partition(":")
+    if not sep or not module or not attr:
+        raise SweepFileError(f"[sweep] runner: expected \"package.module:function\", got {spec!r}")
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise SweepFileError(f"[sweep] runner: cannot import module {module!r} ({exc})") from None
+    fn = getattr(mod, attr, None)
+    if not callable(fn):
+        raise SweepFileError(f"[sweep] runner: module {module!r} has no function {attr!r}")
+    return fn
+
+
+def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: bool = True) -> SweepConfig:
+    """Parse and validate the text of a sweep file.
+
+    Parameters
+    ----------
+    text : str
+        TOML text.
+    path : str or Path, optional
+        The file the text came from: named in error messages; scene paths are
+        resolved relative to its folder (to the current directory without it).
+    check_targets : bool
+        Also check that the scene files exist and that ``[generator]``,
+        ``[relax] options`` and ``[analysis] options`` name real arguments of
+        ``hardpack.generate``, ``relax.run`` and ``compare.analyze`` (imports them).
+
+    Returns
+    -------
+    SweepConfig
+
+    Raises
+    ------
+    SweepFileError
+        Naming the key, the allowed values and the line.
+    """
+    label = str(path) if path is not None else "<sweep>"
+    base = Path(path).resolve().parent if path is not None else Path.cwd()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepFileError(f"{label}: not valid TOML: {exc}") from None
+
+    for table, body in data.items():
+        if table not in _SCHEMA:
+            raise _err(label, text, table, None, f"unknown table; allowed tables: {list(_SCHEMA)}")
+        if not isinstance(body, dict):
+            raise _err(label, text, table, None, "must be a table ([" + table + "])")
+        if table == "generator":
+            continue
+        for key, value in body.items():
+            if key not in _SCHEMA[table]:
+                raise _err(label, text, table, key, f"unknown key; allowed keys: {list(_SCHEMA[table])}")
+    for table, key in sorted(_REQUIRED):
+        if key not in data.get(table, {}):
+            raise SweepFileError(f"{label}: [{table}] {key}: required key is missing "
+                                 f"(expected {_SCHEMA[table][key][0]})")
+
+    def get(table, key):
+        body = data.get(table, {})
+        if key in body:
+            value = body[key]
+            if table != "sweep" or key not in ("n", "seeds", "mu", "protocols"):
+                _check_type(label, text, table, key, value)
+            return value
+        default = _SCHEMA[table][key][1]
+        return dict(default) if isinstance(default, dict) else default
+
+    s = data["sweep"]
+    n = _int_list(s["n"], label, text, "n", 2)
+    seeds = _int_list(s["seeds"], label, text, "seeds", 0)
+    mu = _mu_list(s["mu"], label, text)
+    protocols = get("sweep", "protocols")
+    if isinstance(protocols, str):
+        protocols = [protocols]
+    if (not isinstance(protocols, list) or not protocols
+            or any(p not in PROTOCOLS for p in protocols) or len(set(protocols)) != len(protocols)):
+        raise _err(label, text, "sweep", "protocols",
+                   f"expected a non-empty list of distinct values from {list(PROTOCOLS)}, got {protocols!r}")
+    name = get("sweep", "name") or (Path(path).stem if path is not None else "sweep")
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise _err(label, text, "sweep", "name", f"use letters, digits, '_', '-', '.' only, got {name!r}")
+    output = get("sweep", "output")
+    output = Path(output) if output else Path("runs") / name
+    runner = get("sweep", "runner")
+    if check_targets:
+        try:
+            resolve_runner(runner)
+        except SweepFileError as exc:
+            raise _err(label, text, "sweep", "runner", str(exc).split(": ", 1)[1]) from None
+
+    scenes = {}
+    for proto in PROTOCOLS:
+        key = f"{proto}_scene"
+        value = get("relax", key)
+        if proto in protocols and value is None and runner == DEFAULT_RUNNER:
+            raise _err(label, text, "relax", key,
+                       f"protocol {proto!r} is in [sweep] protocols but no scene is given; "
+                       f'add {key} = "scenes/{proto}-line.toml" (relative to the sweep file)')
+        if value is not None:
+            scene = (base / value).resolve()
+            if check_targets and proto in protocols and not scene.is_file():
+                raise _err(label, text, "relax", key, f"scene file {str(scene)!r} does not exist")
+            scenes[proto] = scene
+        else:
+            scenes[proto] = None
+
+    if check_targets and runner == DEFAULT_RUNNER:
+        for proto in protocols:
+            problem = _check_scene(scenes[proto], proto)
+            if problem:
+                raise _err(label, text, "relax", f"{proto}_scene", problem)
+
+    generator = dict(data.get("generator", {}))
+    relax_options = get("relax", "options")
+    analysis_options = get("analysis", "options")
+    if check_targets and runner == DEFAULT_RUNNER:
+        _check_signature(label, text, "generator", None, generator, "hardpack.generator:generate",
+                         fixed=("n", "seed", "progress"))
+        _check_signature(label, text, "relax", "options", relax_options, "relax:run",
+                         fixed=("mu", "progress"))
+        _check_signature(label, text, "analysis", "options", analysis_options, "compare:analyze")
+
+    dask_cfg = {k: get("dask", k) for k in _SCHEMA["dask"]}
+    sched = dask_cfg["scheduler"]
+    if sched and not re.match(r"^[a-z+]+://", sched):
+        raise _err(label, text, "dask", "scheduler", f'expected an address like "tcp://host:8786", got {sched!r}')
+
+    return SweepConfig(path=Path(path).resolve() if path is not None else None, name=name, output=output,
+                       n=n, seeds=seeds, mu=mu, mu_inf=float(get("sweep", "mu_inf")), protocols=tuple(protocols),
+                       runner=runner, allow_unconverged=get("sweep", "allow_unconverged"),
+                       generator=generator, rcp_scene=scenes["rcp"], rlp_scene=scenes["rlp"],
+                       relax_options=relax_options, analysis=get("analysis", "enabled"),
+                       analysis_options=analysis_options, report=get("analysis", "report"), dask=dask_cfg)
+
+
+def load_sweep(path, *, check_targets: bool = True) -> SweepConfig:
+    """Read and validate a sweep file (see :func:`parse_sweep`)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such sweep file")
+    return parse_sweep(path.read_text(), path, check_targets=check_targets)
+
+
+# ---------------------------------------------------------------------- runs
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: what a worker needs to make one packing file.
+
+    Attributes
+    ----------
+    id : str
+        Stable id, e.g. ``ls_n2000_s1``, ``rcp_n2000_s1_mu0.1``, ``rlp_n2000_s3_muinf``;
+        also the file name stem.
+    kind : {"ls", "rcp", "rlp"}
+        ``ls``: a jammed LS packing (input of the RCP line); ``rcp``/``rlp``: a relaxation.
+    n, seed : int
+    mu : float or None
+        Friction coefficient (``math.inf`` allowed); None for ``ls``.
+    mu_value : float or None
+        Finite μ given to the relaxer (``mu_inf`` for ∞).
+    depends : tuple of str
+        Ids of the runs whose files this one reads (the LS packing for ``rcp``).
+    inputs : tuple of (str, str)
+        ``(name, path)`` of input files, filled by the engine (``("ls", path)``).
+    scene : str or None
+        Scene file of a relaxation.
+    options : dict
+        Keyword arguments for the stage (``hardpack.generate`` or ``relax.run``).
+    key : str
+        Hash of everything that determines the run's output; a file made with
+        another key is not this run's result.
+    """
+
+    id: str
+    kind: str
+    n: int
+    seed: int
+    mu: float | None
+    mu_value: float | None
+    depends: tuple
+    scene: str | None
+    options: dict
+    key: str
+    inputs: tuple = ()
+
+    @property
+    def protocol(self) -> str | None:
+        return None if self.kind == "ls" else self.kind
+
+    def input(self, name: str) -> str:
+        """Path of input ``name`` (e.g. ``"ls"``)."""
+        for k, v in self.inputs:
+            if k == name:
+                return v
+        raise KeyError(f"run {self.id} has no input {name!r}")
+
+    def with_inputs(self, **paths) -> "RunSpec":
+        return dataclasses.replace(self, inputs=tuple(sorted((k, str(v)) for k, v in paths.items())))
+
+
+def _file_hash(path: Path | None) -> str | None:
+    if path is None or not Path(path).is_file():
+        return None
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def _key(payload: dict) -> str:
+    text = json.dumps(payload, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def expand_runs(config: SweepConfig) -> list[RunSpec]:
+    """Expand a sweep into its runs, dependencies first.
+
+    The LS packings (one per (N, seed), only if ``"rcp"`` is among the
+    protocols) come first, then for each N, seed, protocol and μ one
+    relaxation.  Ids are stable: they depend only on (kind, N, seed, μ).
+
+    Returns
+    -------
+    list of RunSpec
+    """
+    runs: list[RunSpec] = []
+    analysis = {"enabled": config.analysis, "options": config.analysis_options}
+    ls_keys = {}
+    if "rcp" in config.protocols:
+        for n in config.n:
+            for seed in config.seeds:
+                rid = f"ls_n{n}_s{seed}"
+                key = _key({"kind": "ls", "n": n, "seed": seed, "generator": config.generator,
+                            "runner": config.runner, "analysis": analysis})
+                ls_keys[(n, seed)] = (rid, key)
+                runs.append(RunSpec(id=rid, kind="ls", n=n, seed=seed, mu=None, mu_value=None, depends=(),
+                                    scene=None, options=dict(config.generator), key=key))
+    for n in config.n:
+        for seed in config.seeds:
+            for proto in config.protocols:
+                scene = config.rcp_scene if proto == "rcp" else config.rlp_scene
+                scene_hash = _file_hash(scene)
+                for mu in config.mu:
+                    rid = f"{proto}_n{n}_s{seed}_mu{mu_label(mu)}"
+                    depends = (ls_keys[(n, seed)][0],) if proto == "rcp" else ()
+                    dep_keys = [ls_keys[(n, seed)][1]] if proto == "rcp" else []
+                    mu_value = config.mu_value(mu)
+                    key = _key({"kind": proto, "n": n, "seed": seed, "mu": mu_value, "scene": scene_hash,
+                                "relax": config.relax_options, "depends": dep_keys, "runner": config.runner,
+                                "analysis": analysis})
+                    runs.append(RunSpec(id=rid, kind=proto, n=n, seed=seed, mu=mu, mu_value=mu_value,
+                                        depends=depends, scene=None if scene is None else str(scene),
+                                        options=dict(config.relax_options), key=key))
+    return runs

@@ -1,0 +1,218 @@
+"""Cell grid of neighbour-shell centres and the per-particle neighbour lists.
+
+Every particle i owns a *neighbour shell*: a sphere of radius ``rs[i]``
+centred at ``c[i]`` (its position when the shell was built) that contains
+the growing sphere until the shell-escape event.  Two spheres can only touch
+if their shells overlap, so particle i's neighbour list holds every (j, s)
+with ``|c_j + s∘L − c_i| < rs_i + rs_j``; ``s`` is the periodic image (an
+integer triple, int8) of j seen from i.  Lists are symmetric: (j, s) is in
+i's list exactly when (i, −s) is in j's.
+
+Shell centres live in a cell grid (doubly linked lists per cell, so moving a
+particle is O(1)).  With at least 3 cells per direction only the 27
+surrounding cells are scanned; smaller boxes fall back to a scan of every
+particle and every periodic image in range (used for N of a few dozen).
+
+Arrays
+------
+c : float64 (N, 3)  shell centres, wrapped into [0, L).
+rs : float64 (N,)   shell radii.
+nb_j : int32 (N, cap), nb_s : int8 (N, cap, 3), nb_n : int32 (N,)  neighbour lists.
+head : int32 (ncell,), nxt, prv, cell_of : int32 (N,)  the cell lists.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._numba import JIT
+
+
+@njit(**JIT)
+def cell_index(c, i, nc, clen):
+    ix = int(c[i, 0] / clen[0])
+    iy = int(c[i, 1] / clen[1])
+    iz = int(c[i, 2] / clen[2])
+    if ix >= nc[0]:
+        ix = nc[0] - 1
+    if iy >= nc[1]:
+        iy = nc[1] - 1
+    if iz >= nc[2]:
+        iz = nc[2] - 1
+    if ix < 0:
+        ix = 0
+    if iy < 0:
+        iy = 0
+    if iz < 0:
+        iz = 0
+    return (ix * nc[1] + iy) * nc[2] + iz
+
+
+@njit(**JIT)
+def cell_insert(i, cell, head, nxt, prv, cell_of):
+    h = head[cell]
+    nxt[i] = h
+    prv[i] = -1
+    if h >= 0:
+        prv[h] = i
+    head[cell] = i
+    cell_of[i] = cell
+
+
+@njit(**JIT)
+def cell_remove(i, head, nxt, prv, cell_of):
+    cell = cell_of[i]
+    p = prv[i]
+    n = nxt[i]
+    if p >= 0:
+        nxt[p] = n
+    else:
+        head[cell] = n
+    if n >= 0:
+        prv[n] = p
+    cell_of[i] = -1
+
+
+@njit(**JIT)
+def shells_overlap(i, j, sx, sy, sz, c, rs, box):
+    """Whether shell j seen at image s from i overlaps shell i.
+
+    Computed in a canonical order (lower index first) so that the answer for
+    (i, j, s) and (j, i, −s) is bit-for-bit the same: lists stay symmetric.
+    """
+    if i <= j:
+        dx = c[j, 0] + sx * box[0] - c[i, 0]
+        dy = c[j, 1] + sy * box[1] - c[i, 1]
+        dz = c[j, 2] + sz * box[2] - c[i, 2]
+        cut = rs[i] + rs[j]
+    else:
+        dx = c[i, 0] - sx * box[0] - c[j, 0]
+        dy = c[i, 1] - sy * box[1] - c[j, 1]
+        dz = c[i, 2] - sz * box[2] - c[j, 2]
+        cut = rs[j] + rs[i]
+    return dx * dx + dy * dy + dz * dz < cut * cut
+
+
+@njit(**JIT)
+def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, out_s):
+    """Collect every (j, s) whose shell overlaps shell i into ``out_j``/``out_s``.
+
+    Returns the count, or −1 if ``out_j`` is too small (the caller grows it).
+    ``nimg`` is the largest |s| component to try in the small-box scan.
+    """
+    cap = out_j.shape[0]
+    m = 0
+    if use_cells:
+        cx = int(c[i, 0] / clen[0])
+        cy = int(c[i, 1] / clen[1])
+        cz = int(c[i, 2] / clen[2])
+        if cx >= nc[0]:
+            cx = nc[0] - 1
+        if cy >= nc[1]:
+            cy = nc[1] - 1
+        if cz >= nc[2]:
+            cz = nc[2] - 1
+        for ddx in range(-1, 2):
+            x = cx + ddx
+            sx = 0
+            if x < 0:
+                x += nc[0]
+                sx = -1
+            elif x >= nc[0]:
+                x -= nc[0]
+                sx = 1
+            for ddy in range(-1, 2):
+                y = cy + ddy
+                sy = 0
+                if y < 0:
+                    y += nc[1]
+                    sy = -1
+                elif y >= nc[1]:
+                    y -= nc[1]
+                    sy = 1
+                for ddz in range(-1, 2):
+                    z = cz + ddz
+                    sz = 0
+                    if z < 0:
+                        z += nc[2]
+                        sz = -1
+                    elif z >= nc[2]:
+                        z -= nc[2]
+                        sz = 1
+                    j = head[(x * nc[1] + y) * nc[2] + z]
+                    while j >= 0:
+                        if j != i and shells_overlap(i, j, sx, sy, sz, c, rs, box):
+                            if m >= cap:
+                                return -1
+                            out_j[m] = j
+                            out_s[m, 0] = sx
+                            out_s[m, 1] = sy
+                            out_s[m, 2] = sz
+                            m += 1
+                        j = nxt[j]
+    else:
+        n = c.shape[0]
+        for j in range(n):
+            for sx in range(-nimg[0], nimg[0] + 1):
+                for sy in range(-nimg[1], nimg[1] + 1):
+                    for sz in range(-nimg[2], nimg[2] + 1):
+                        if j == i and sx == 0 and sy == 0 and sz == 0:
+                            continue
+                        if shells_overlap(i, j, sx, sy, sz, c, rs, box):
+                            if m >= cap:
+                                return -1
+                            out_j[m] = j
+                            out_s[m, 0] = sx
+                            out_s[m, 1] = sy
+                            out_s[m, 2] = sz
+                            m += 1
+    return m
+
+
+@njit(**JIT)
+def list_remove_all(j, i, nb_j, nb_s, nb_n):
+    """Remove every entry of particle i from j's neighbour list (swap with last)."""
+    k = 0
+    while k < nb_n[j]:
+        if nb_j[j, k] == i:
+            last = nb_n[j] - 1
+            nb_j[j, k] = nb_j[j, last]
+            nb_s[j, k, 0] = nb_s[j, last, 0]
+            nb_s[j, k, 1] = nb_s[j, last, 1]
+            nb_s[j, k, 2] = nb_s[j, last, 2]
+            nb_n[j] = last
+        else:
+            k += 1
+
+
+@njit(**JIT)
+def list_append(j, i, sx, sy, sz, nb_j, nb_s, nb_n):
+    """Append (i, s) to j's list; False if the list is full."""
+    k = nb_n[j]
+    if k >= nb_j.shape[1]:
+        return False
+    nb_j[j, k] = i
+    nb_s[j, k, 0] = sx
+    nb_s[j, k, 1] = sy
+    nb_s[j, k, 2] = sz
+    nb_n[j] = k + 1
+    return True
+
+
+@njit(**JIT)
+def grid_shape(box, cell_min):
+    """Cells per direction (int64 (3,)) and their lengths for a minimum cell size."""
+    nc = np.empty(3, np.int64)
+    clen = np.empty(3)
+    for d in range(3):
+        k = int(math.floor(box[d] / cell_min))
+        if k < 1:
+            k = 1
+        if k > 1024:
+            k = 1024
+        nc[d] = k
+        clen[d] = box[d] / k
+    return nc, clen

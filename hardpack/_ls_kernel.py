@@ -1,0 +1,326 @@
+"""The event loop of the Lubachevsky–Stillinger generator (one window).
+
+A *window* starts from a synchronised state (every particle at time 0, the
+time origin of the window), builds neighbour shells, lists and the event
+calendar from scratch, processes events until the window's end time or its
+collision budget, and synchronises every particle again.  The Python driver
+(:mod:`hardpack.generator`) chains windows, rescales velocities to hold kT
+between them and resets the time origin, so that per-window times stay small
+and accurate near jamming.
+
+Positions are never advanced one by one: particle i stores ``x0`` with
+``x_i(t) = x0_i + v_i t`` inside the window (rewritten at each of its
+collisions so that x(t) is continuous).  Windows are short (near jamming a
+window lasts ~1e-10 time units) and the time origin is reset at each one, so
+``v t`` stays small and no precision is lost.
+
+Status codes returned by :func:`run_window`:
+0 the end time was reached, 1 the collision budget was used up,
+2 a neighbour list overflowed (grow ``cap`` and repeat the window from the
+same input), 3 a sphere touched its own periodic image (box too small).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, list_append,
+                        list_remove_all)
+from ._ls_collide import escape_time, pair_time
+from ._ls_events import heap_build, heap_update
+from ._numba import JIT
+
+OK_TIME = 0
+OK_COLLISIONS = 1
+OVERFLOW = 2
+SELF_CONTACT = 3
+
+EV_COLLISION = 1
+EV_ESCAPE = 2
+
+
+@njit(**JIT)
+def _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc):
+    """Earliest event of particle i at time t.
+
+    ``P[k] = (x0, y0, z0, a, vx, vy, vz, rs)``: the position extrapolated to
+    the window's time origin (x(t) = x0 + v t), the relative diameter, the
+    velocity and the shell radius, one cache line per particle.
+    """
+    sig = sigma0 + gamma * t
+    ai = P[i, 3]
+    vi0 = P[i, 4]
+    vi1 = P[i, 5]
+    vi2 = P[i, 6]
+    xi0 = P[i, 0] + vi0 * t
+    xi1 = P[i, 1] + vi1 * t
+    xi2 = P[i, 2] + vi2 * t
+    Ri = 0.5 * ai * sig
+    gi = 0.5 * ai * gamma
+    best = escape_time(xi0 - c[i, 0], xi1 - c[i, 1], xi2 - c[i, 2], vi0, vi1, vi2, P[i, 7] - Ri, gi)
+    kbest = -1
+    L0 = box[0]
+    L1 = box[1]
+    L2 = box[2]
+    for k in range(nb_n[i]):
+        j = nb_j[i, k]
+        dvx = P[j, 4] - vi0
+        dvy = P[j, 5] - vi1
+        dvz = P[j, 6] - vi2
+        dx = P[j, 0] + P[j, 4] * t + nb_s[i, k, 0] * L0 - xi0
+        dy = P[j, 1] + P[j, 5] * t + nb_s[i, k, 1] * L1 - xi1
+        dz = P[j, 2] + P[j, 6] * t + nb_s[i, k, 2] * L2 - xi2
+        hs = 0.5 * (ai + P[j, 3])
+        g = hs * gamma
+        S = hs * sig
+        B = dx * dvx + dy * dvy + dz * dvz - S * g
+        A = dvx * dvx + dvy * dvy + dvz * dvz - g * g
+        if B >= 0.0 and A >= 0.0:
+            C = dx * dx + dy * dy + dz * dz - S * S
+            if C > 0.0:
+                continue
+        tau = pair_time(dx, dy, dz, dvx, dvy, dvz, S, g)
+        if tau < best:
+            best = tau
+            kbest = k
+    if kbest >= 0:
+        j = nb_j[i, kbest]
+        ev_type[i] = EV_COLLISION
+        ev_p[i] = j
+        ev_s[i, 0] = nb_s[i, kbest, 0]
+        ev_s[i, 1] = nb_s[i, kbest, 1]
+        ev_s[i, 2] = nb_s[i, kbest, 2]
+        ev_pc[i] = cnt[j]
+    else:
+        ev_type[i] = EV_ESCAPE
+        ev_p[i] = -1
+    ev_t[i] = t + best
+
+
+@njit(**JIT)
+def _wrap(i, x, box):
+    for d in range(3):
+        L = box[d]
+        if x[i, d] < 0.0 or x[i, d] >= L:
+            x[i, d] -= L * math.floor(x[i, d] / L)
+            if x[i, d] >= L or x[i, d] < 0.0:
+                x[i, d] = 0.0
+
+
+@njit(**JIT)
+def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cells, nc, clen, nimg):
+    """Run events from time 0 until ``t_end`` or ``max_coll`` collisions.
+
+    Parameters
+    ----------
+    x : float64 (N, 3)
+        Positions at time 0, wrapped into [0, L); overwritten with the
+        positions at the window's final time, wrapped.
+    v : float64 (N, 3)
+        Velocities; overwritten.
+    a : float64 (N,)
+        Diameters relative to the mean-diameter scale: R_i(t) = a_i σ(t) / 2.
+    box : float64 (3,)
+        Box lengths.
+    sigma0, gamma : float
+        σ(t) = sigma0 + gamma t: mean-diameter scale and its growth (length/time).
+    t_end : float
+        Window end time (may be inf when ``gamma == 0``).
+    max_coll : int
+        Collision budget of the window.
+    skin : float
+        Shell radius minus sphere radius at each shell build (length).
+    cap : int
+        Neighbour-list capacity per particle.
+    use_cells : bool
+        Cell grid (≥ 3 cells per direction, cells ≥ twice the largest shell
+        radius reached before ``t_end``) or the all-images scan.
+    nc : int64 (3,), clen : float64 (3,)
+        Cells per direction and their lengths.
+    nimg : int64 (3,)
+        Images to scan per direction in the small-box mode.
+
+    Returns
+    -------
+    status : int
+        See the module docstring.
+    t_final : float
+        Time reached (every particle synchronised to it).
+    ncoll, nesc, nstale : int
+        Collisions, shell escapes and stale (invalidated) events processed.
+    virial : float
+        Σ over collisions of r_ij · J_ij (impulse J with unit masses): the
+        collision virial of the window, for p = 1 + virial / (3 N kT t_final).
+    """
+    n = x.shape[0]
+    P = np.empty((n, 8))
+    c = np.empty((n, 3))
+    rs = np.empty(n)
+    cnt = np.zeros(n, np.int64)
+    nb_j = np.empty((n, cap), np.int32)
+    nb_s = np.empty((n, cap, 3), np.int8)
+    nb_n = np.zeros(n, np.int32)
+    ncell = nc[0] * nc[1] * nc[2]
+    head = np.full(ncell, -1, np.int32)
+    nxt = np.full(n, -1, np.int32)
+    prv = np.full(n, -1, np.int32)
+    cell_of = np.full(n, -1, np.int32)
+    ev_t = np.empty(n)
+    ev_type = np.zeros(n, np.int8)
+    ev_p = np.full(n, -1, np.int32)
+    ev_s = np.zeros((n, 3), np.int8)
+    ev_pc = np.zeros(n, np.int64)
+    heap = np.empty(n, np.int32)
+    where = np.empty(n, np.int32)
+    tmp_j = np.empty(cap, np.int32)
+    tmp_s = np.empty((cap, 3), np.int8)
+    L0 = box[0]
+    L1 = box[1]
+    L2 = box[2]
+
+    # ---- build shells, cells, lists and events at t = 0
+    for i in range(n):
+        _wrap(i, x, box)
+        for d in range(3):
+            P[i, d] = x[i, d]
+            P[i, 4 + d] = v[i, d]
+            c[i, d] = x[i, d]
+        P[i, 3] = a[i]
+        rs[i] = 0.5 * a[i] * sigma0 + skin
+        P[i, 7] = rs[i]
+        if use_cells:
+            cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
+    for i in range(n):
+        m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, nb_j[i], nb_s[i])
+        if m < 0:
+            return OVERFLOW, 0.0, 0, 0, 0, 0.0
+        nb_n[i] = m
+    for i in range(n):
+        _predict(i, 0.0, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
+    heap_build(heap, where, ev_t)
+
+    ncoll = 0
+    nesc = 0
+    nstale = 0
+    virial = 0.0
+    t = 0.0
+    status = OK_TIME
+    while True:
+        i = heap[0]
+        te = ev_t[i]
+        if te > t_end:
+            t = t_end
+            status = OK_TIME
+            break
+        if ncoll >= max_coll:
+            status = OK_COLLISIONS
+            break
+        t = te
+        if ev_type[i] == EV_COLLISION:
+            j = ev_p[i]
+            if cnt[j] != ev_pc[i]:
+                # partner changed course since the prediction: predict again
+                nstale += 1
+                _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
+                heap_update(heap, where, ev_t, i)
+                continue
+            if j == i:
+                status = SELF_CONTACT
+                break
+            xi0 = P[i, 0] + P[i, 4] * t
+            xi1 = P[i, 1] + P[i, 5] * t
+            xi2 = P[i, 2] + P[i, 6] * t
+            xj0 = P[j, 0] + P[j, 4] * t
+            xj1 = P[j, 1] + P[j, 5] * t
+            xj2 = P[j, 2] + P[j, 6] * t
+            dx = xj0 + ev_s[i, 0] * L0 - xi0
+            dy = xj1 + ev_s[i, 1] * L1 - xi1
+            dz = xj2 + ev_s[i, 2] * L2 - xi2
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            nx = dx / r
+            ny = dy / r
+            nz = dz / r
+            un = (P[j, 4] - P[i, 4]) * nx + (P[j, 5] - P[i, 5]) * ny + (P[j, 6] - P[i, 6]) * nz
+            hs = 0.5 * (P[i, 3] + P[j, 3])
+            g = hs * gamma
+            S = hs * (sigma0 + gamma * t)
+            # Reflect the normal velocity in the frame of the growing surfaces:
+            # u_n' = 2 g − u_n, so the pair separates at g − u_n > 0 faster than it grows.
+            # A pair overlapping by round-off (r < S) must separate at least at g S / r
+            # so that its overlap shrinks; the floor guarantees that.
+            un_new = 2.0 * g - un
+            floor = g * (S / r) * (1.0 + 1e-10) + 1e-300
+            if un_new < floor:
+                un_new = floor
+            dl = un_new - un
+            if dl > 0.0:
+                h = 0.5 * dl
+                P[i, 4] -= h * nx
+                P[i, 5] -= h * ny
+                P[i, 6] -= h * nz
+                P[j, 4] += h * nx
+                P[j, 5] += h * ny
+                P[j, 6] += h * nz
+                # keep x(t) = x0 + v t continuous
+                P[i, 0] = xi0 - P[i, 4] * t
+                P[i, 1] = xi1 - P[i, 5] * t
+                P[i, 2] = xi2 - P[i, 6] * t
+                P[j, 0] = xj0 - P[j, 4] * t
+                P[j, 1] = xj1 - P[j, 5] * t
+                P[j, 2] = xj2 - P[j, 6] * t
+                virial += r * h
+                ncoll += 1
+            cnt[i] += 1
+            cnt[j] += 1
+            _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
+            heap_update(heap, where, ev_t, i)
+            _predict(j, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
+            heap_update(heap, where, ev_t, j)
+        else:
+            # shell escape: rebuild i's shell at its current position
+            nesc += 1
+            for k in range(nb_n[i]):
+                j = nb_j[i, k]
+                if j != i:
+                    list_remove_all(j, i, nb_j, nb_s, nb_n)
+            nb_n[i] = 0
+            for d in range(3):
+                L = box[d]
+                xd = P[i, d] + P[i, 4 + d] * t
+                if xd < 0.0 or xd >= L:
+                    xd -= L * math.floor(xd / L)
+                    if xd >= L or xd < 0.0:
+                        xd = 0.0
+                P[i, d] = xd - P[i, 4 + d] * t
+                c[i, d] = xd
+            rs[i] = 0.5 * P[i, 3] * (sigma0 + gamma * t) + skin
+            P[i, 7] = rs[i]
+            if use_cells:
+                cell_remove(i, head, nxt, prv, cell_of)
+                cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
+            m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, tmp_j, tmp_s)
+            if m < 0:
+                return OVERFLOW, t, ncoll, nesc, nstale, virial
+            for k in range(m):
+                j = tmp_j[k]
+                nb_j[i, k] = j
+                nb_s[i, k, 0] = tmp_s[k, 0]
+                nb_s[i, k, 1] = tmp_s[k, 1]
+                nb_s[i, k, 2] = tmp_s[k, 2]
+                if j != i:
+                    if not list_append(j, i, -tmp_s[k, 0], -tmp_s[k, 1], -tmp_s[k, 2], nb_j, nb_s, nb_n):
+                        return OVERFLOW, t, ncoll, nesc, nstale, virial
+            nb_n[i] = m
+            cnt[i] += 1
+            _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
+            heap_update(heap, where, ev_t, i)
+
+    for i in range(n):
+        for d in range(3):
+            x[i, d] = P[i, d] + P[i, 4 + d] * t
+            v[i, d] = P[i, 4 + d]
+        _wrap(i, x, box)
+    return status, t, ncoll, nesc, nstale, virial

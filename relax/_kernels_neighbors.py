@@ -1,0 +1,191 @@
+"""Neighbour lists for the relaxer (numba kernels; arrays and scalars only).
+
+A half list in CSR form: for particle i the entries ``start[i]:start[i+1]``
+hold neighbours j > i, each with the integer periodic image ``shift`` such
+that ``x[j] + shift * L - x[i]`` is the minimum-image separation at build
+time.  Positions are wrapped into the box at build time and then move freely
+(unwrapped) until the next build, so the shift stays valid.  A pair is listed
+if its centre distance is below ``R_i + R_j + skin``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hardpack._numba import JIT
+
+
+@njit(**JIT)
+def wrap_into(x, box, periodic, out):
+    """Copy ``x`` (N,3) into ``out`` wrapped into [0, L) along periodic axes."""
+    n = x.shape[0]
+    for i in range(n):
+        for d in range(3):
+            v = x[i, d]
+            if periodic[d]:
+                L = box[d]
+                v = v - L * np.floor(v / L)
+                if v >= L:
+                    v = 0.0
+            out[i, d] = v
+
+
+@njit(**JIT)
+def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
+    """Fill a half neighbour list.
+
+    Parameters
+    ----------
+    x : (N,3) float64, wrapped positions.
+    R : (N,) float64 radii.
+    box : (3,) float64.
+    periodic : (3,) bool.
+    skin : float, extra distance beyond contact, length unit.
+    start : (N+1,) int64, out.
+    nbj : (cap,) int64, out.
+    nbs : (cap,3) int32, out.
+
+    Returns
+    -------
+    int
+        Number of entries needed.  If it exceeds ``cap`` the list is
+        incomplete and the caller must grow the buffers and call again.
+    """
+    n = x.shape[0]
+    cap = nbj.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        if R[i] > rmax:
+            rmax = R[i]
+    cut = 2.0 * rmax + skin
+    nc = np.empty(3, np.int64)
+    brute = False
+    for d in range(3):
+        nc[d] = max(1, int(box[d] / cut))
+        if periodic[d] and nc[d] < 3:
+            brute = True
+    k = 0
+    if brute:
+        for i in range(n):
+            start[i] = k
+            for j in range(i + 1, n):
+                d2 = 0.0
+                s0 = 0
+                s1 = 0
+                s2 = 0
+                for d in range(3):
+                    dd = x[j, d] - x[i, d]
+                    s = 0
+                    if periodic[d]:
+                        s = -int(np.round(dd / box[d]))
+                        dd += s * box[d]
+                    d2 += dd * dd
+                    if d == 0:
+                        s0 = s
+                    elif d == 1:
+                        s1 = s
+                    else:
+                        s2 = s
+                c = R[i] + R[j] + skin
+                if d2 < c * c:
+                    if k < cap:
+                        nbj[k] = j
+                        nbs[k, 0] = s0
+                        nbs[k, 1] = s1
+                        nbs[k, 2] = s2
+                    k += 1
+        start[n] = k
+        return k
+    ncell = nc[0] * nc[1] * nc[2]
+    head = np.full(ncell, -1, np.int64)
+    nxt = np.empty(n, np.int64)
+    cidx = np.empty((n, 3), np.int64)
+    for i in range(n):
+        for d in range(3):
+            c = int(x[i, d] / box[d] * nc[d])
+            if c < 0:
+                c = 0
+            elif c >= nc[d]:
+                c = nc[d] - 1
+            cidx[i, d] = c
+        c = (cidx[i, 0] * nc[1] + cidx[i, 1]) * nc[2] + cidx[i, 2]
+        nxt[i] = head[c]
+        head[c] = i
+    for i in range(n):
+        start[i] = k
+        for a in range(-1, 2):
+            ca = cidx[i, 0] + a
+            if ca < 0 or ca >= nc[0]:
+                if not periodic[0]:
+                    continue
+                ca = ca % nc[0]
+            for b in range(-1, 2):
+                cb = cidx[i, 1] + b
+                if cb < 0 or cb >= nc[1]:
+                    if not periodic[1]:
+                        continue
+                    cb = cb % nc[1]
+                for e in range(-1, 2):
+                    ce = cidx[i, 2] + e
+                    if ce < 0 or ce >= nc[2]:
+                        if not periodic[2]:
+                            continue
+                        ce = ce % nc[2]
+                    if nc[0] == 1 and a != 0 or nc[1] == 1 and b != 0 or nc[2] == 1 and e != 0:
+                        continue
+                    j = head[(ca * nc[1] + cb) * nc[2] + ce]
+                    while j >= 0:
+                        if j > i:
+                            d2 = 0.0
+                            s0 = 0
+                            s1 = 0
+                            s2 = 0
+                            for d in range(3):
+                                dd = x[j, d] - x[i, d]
+                                s = 0
+                                if periodic[d]:
+                                    s = -int(np.round(dd / box[d]))
+                                    dd += s * box[d]
+                                d2 += dd * dd
+                                if d == 0:
+                                    s0 = s
+                                elif d == 1:
+                                    s1 = s
+                                else:
+                                    s2 = s
+                            c = R[i] + R[j] + skin
+                            if d2 < c * c:
+                                if k < cap:
+                                    nbj[k] = j
+                                    nbs[k, 0] = s0
+                                    nbs[k, 1] = s1
+                                    nbs[k, 2] = s2
+                                k += 1
+                        j = nxt[j]
+    start[n] = k
+    return k
+
+
+@njit(**JIT)
+def remap_history(start_old, nbj_old, hist_old, start_new, nbj_new, hist_new):
+    """Carry per-pair tangential history (M,3) from an old list to a new one.
+
+    Pairs are matched by (i, j); a pair absent from the old list starts at zero.
+    Unique because the box exceeds twice the list cutoff (one image per pair).
+    """
+    n = start_new.shape[0] - 1
+    for i in range(n):
+        a0 = start_old[i]
+        a1 = start_old[i + 1]
+        for k in range(start_new[i], start_new[i + 1]):
+            j = nbj_new[k]
+            hist_new[k, 0] = 0.0
+            hist_new[k, 1] = 0.0
+            hist_new[k, 2] = 0.0
+            for q in range(a0, a1):
+                if nbj_old[q] == j:
+                    hist_new[k, 0] = hist_old[q, 0]
+                    hist_new[k, 1] = hist_old[q, 1]
+                    hist_new[k, 2] = hist_old[q, 2]
+                    break

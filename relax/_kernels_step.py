@@ -1,0 +1,422 @@
+"""The relaxer's time-step kernel, compiled once per effect set.
+
+:func:`make_chunk` returns an ``@njit`` function specialised by closure
+constants (FRIC, ROLL, ...).  Numba treats closure variables as compile-time
+constants and removes the dead branches, so a frictionless kernel contains no
+tangential-history or rotation code at all; the effect flags are part of
+numba's cache key, so every effect set is compiled once per machine and then
+loaded from the cache.
+
+Integrator: leapfrog (symplectic Euler with forces at integer steps,
+velocities at half steps), time step adapted every step to a fraction of the
+Gershgorin bound on the stiffest grain's frequency:
+ω_i² ≤ Σ_c k_c (1/m_i + 1/√(m_i m_j)), k_c = k_n (+ 3.5 k_t with friction,
+3.5 = 1 + m R²/I for solid spheres).  dt = fraction · 2/max_i ω_i, capped by
+``dt_max``.  ``fraction = 1`` is the stability limit of the linearised,
+undamped network.
+
+Parameter vector ``prm`` (float64) and statistics ``stats`` (float64) use the
+index constants below.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from hardpack._numba import JIT
+from ._kernels_neighbors import build_half_list, remap_history, wrap_into
+
+# prm indices
+P_ESTAR, P_G8, P_MU, P_DAMP, P_XT, P_MUR, P_GBG, P_GROT, P_ALPHA, P_PT, P_EDOT, P_GAIN, P_G, \
+    P_FRAC, P_DTMAX, P_SKIN, P_DT, P_TIME, P_PENDING, P_WEPS = range(20)
+N_PRM = 20
+# stats indices
+S_P, S_SUMFN, S_NC, S_OM2, S_NBUILD, S_MAXOV, S_EDOT, S_KE, S_STEPS, S_NEED, S_NWALL = range(11)
+N_STATS = 11
+
+OK, OVERFLOW, NONFINITE = 0, 1, 2
+
+_CACHE: dict = {}
+
+
+def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo: bool, grav: bool):
+    """Build (or fetch) the chunk kernel for one effect set.
+
+    Parameters
+    ----------
+    fric, roll, bg, local, servo, grav : bool
+        Friction (Mindlin + Coulomb), rolling resistance, background damping,
+        Cundall local damping, pressure servo, gravity with z walls.
+    dmode : int
+        Normal damping: 0 none, 1 viscous (η = γ m*), 2 restitution / 3 tsuji
+        (η = c √(m* k_n), c in ``prm[P_DAMP]``).
+
+    Returns
+    -------
+    callable
+        ``chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
+        start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft,
+        rec_ov, rec_slide, rec_on, stiff) -> int`` (status ``OK``,
+        ``OVERFLOW`` or ``NONFINITE``).  See :func:`relax.run` for the arrays.
+    """
+    key = (bool(fric), bool(roll), int(dmode), bool(bg), bool(local), bool(servo), bool(grav))
+    if key in _CACHE:
+        return _CACHE[key]
+    FRIC, ROLL, DMODE, BG, LOCAL, SERVO, GRAV = key
+    ROT = FRIC or ROLL
+
+    @njit(**JIT)
+    def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
+              start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft, rec_ov, rec_slide, rec_on,
+              stiff):
+        n = x.shape[0]
+        estar = prm[P_ESTAR]
+        g8 = prm[P_G8]
+        mu = prm[P_MU]
+        cdamp = prm[P_DAMP]
+        xt = prm[P_XT]
+        mur = prm[P_MUR]
+        gbg = prm[P_GBG]
+        grot = prm[P_GROT]
+        alpha = prm[P_ALPHA]
+        ptarget = prm[P_PT]
+        edot_max = prm[P_EDOT]
+        gain = prm[P_GAIN]
+        grav_g = prm[P_G]
+        frac = prm[P_FRAC]
+        dt_max = prm[P_DTMAX]
+        skin = prm[P_SKIN]
+        weps = prm[P_WEPS]
+        dt = prm[P_DT]
+        rmax = 0.0
+        for i in range(n):
+            if R[i] > rmax:
+                rmax = R[i]
+        sig_max = 2.0 * rmax
+        P = 0.0
+        edot = 0.0
+        for s in range(nsteps + 1):
+            # ---------------------------------------------- neighbour list
+            smin = 1e300
+            for d in range(3):
+                r = box[d] / box_ref[d]
+                if r < smin:
+                    smin = r
+            dmax2 = 0.0
+            for i in range(n):
+                d2 = 0.0
+                for d in range(3):
+                    dd = x[i, d] - xref[i, d] * (box[d] / box_ref[d])
+                    d2 += dd * dd
+                if d2 > dmax2:
+                    dmax2 = d2
+            if smin * (sig_max + skin) - 2.0 * math.sqrt(dmax2) < sig_max:
+                xw = np.empty_like(x)
+                wrap_into(x, box, periodic, xw)
+                cap = nbj.shape[0]
+                st2 = np.empty(n + 1, np.int64)
+                j2 = np.empty(cap, np.int64)
+                s2 = np.empty((cap, 3), np.int32)
+                need = build_half_list(xw, R, box, periodic, skin, st2, j2, s2)
+                if need > cap:
+                    stats[S_NEED] = need
+                    prm[P_DT] = dt
+                    return OVERFLOW
+                if FRIC:
+                    h2 = np.empty((cap, 3))
+                    remap_history(start, nbj, hist, st2, j2, h2)
+                    hist[:need] = h2[:need]
+                start[:] = st2
+                nbj[:need] = j2[:need]
+                nbs[:need] = s2[:need]
+                x[:] = xw
+                xref[:] = xw
+                box_ref[:] = box
+                stats[S_NBUILD] += 1
+            # ---------------------------------------------------- forces
+            hdt = prm[P_PENDING]
+            prm[P_PENDING] = 0.0
+            rec = record and s == nsteps
+            f[:] = 0.0
+            if ROT:
+                tq[:] = 0.0
+            stiff[:] = 0.0
+            vir = 0.0
+            sumfn = 0.0
+            ncont = 0
+            maxov = 0.0
+            for i in range(n):
+                xi0 = x[i, 0]
+                xi1 = x[i, 1]
+                xi2 = x[i, 2]
+                Ri = R[i]
+                for k in range(start[i], start[i + 1]):
+                    j = nbj[k]
+                    dx0 = x[j, 0] + nbs[k, 0] * box[0] - xi0
+                    dx1 = x[j, 1] + nbs[k, 1] * box[1] - xi1
+                    dx2 = x[j, 2] + nbs[k, 2] * box[2] - xi2
+                    r2 = dx0 * dx0 + dx1 * dx1 + dx2 * dx2
+                    Rj = R[j]
+                    sig = Ri + Rj
+                    if r2 >= sig * sig:
+                        if FRIC:
+                            hist[k, 0] = 0.0
+                            hist[k, 1] = 0.0
+                            hist[k, 2] = 0.0
+                        if rec:
+                            rec_on[k] = False
+                        continue
+                    r = math.sqrt(r2)
+                    inv_r = 1.0 / r
+                    n0 = dx0 * inv_r
+                    n1 = dx1 * inv_r
+                    n2 = dx2 * inv_r
+                    delta = sig - r
+                    rstar = Ri * Rj / sig
+                    sq = math.sqrt(rstar * delta)
+                    kn = 2.0 * estar * sq
+                    fn = (2.0 / 3.0) * kn * delta
+                    ov = delta / sig
+                    if ov > maxov:
+                        maxov = ov
+                    mi_inv = inv_m[i]
+                    mj_inv = inv_m[j]
+                    mstar = 1.0 / (mi_inv + mj_inv)
+                    # relative velocity v_i - v_j (+ rotation), normal part
+                    u0 = v[i, 0] - v[j, 0]
+                    u1 = v[i, 1] - v[j, 1]
+                    u2 = v[i, 2] - v[j, 2]
+                    eta = 0.0
+                    if DMODE == 1:
+                        eta = cdamp * mstar
+                    elif DMODE >= 2:
+                        eta = cdamp * math.sqrt(mstar * kn)
+                    if DMODE != 0:
+                        vn_approach = u0 * n0 + u1 * n1 + u2 * n2
+                        fn = fn + eta * vn_approach
+                        if fn < 0.0:
+                            fn = 0.0
+                    # normal force on i: -fn n
+                    fi0 = -fn * n0
+                    fi1 = -fn * n1
+                    fi2 = -fn * n2
+                    kk = kn
+                    slide = False
+                    if FRIC:
+                        kt = g8 * sq
+                        kk += 3.5 * kt
+                        a0 = Ri * w[i, 0] + Rj * w[j, 0]
+                        a1 = Ri * w[i, 1] + Rj * w[j, 1]
+                        a2 = Ri * w[i, 2] + Rj * w[j, 2]
+                        # u += a x n
+                        c0 = u0 + a1 * n2 - a2 * n1
+                        c1 = u1 + a2 * n0 - a0 * n2
+                        c2 = u2 + a0 * n1 - a1 * n0
+                        cn = c0 * n0 + c1 * n1 + c2 * n2
+                        vt0 = c0 - cn * n0
+                        vt1 = c1 - cn * n1
+                        vt2 = c2 - cn * n2
+                        h0 = hist[k, 0]
+                        h1 = hist[k, 1]
+                        h2 = hist[k, 2]
+                        hm2 = h0 * h0 + h1 * h1 + h2 * h2
+                        if hm2 > 0.0:
+                            hn = h0 * n0 + h1 * n1 + h2 * n2
+                            h0 -= hn * n0
+                            h1 -= hn * n1
+                            h2 -= hn * n2
+                            hp2 = h0 * h0 + h1 * h1 + h2 * h2
+                            if hp2 > 0.0:
+                                sc = math.sqrt(hm2 / hp2)
+                                h0 *= sc
+                                h1 *= sc
+                                h2 *= sc
+                        h0 += vt0 * hdt
+                        h1 += vt1 * hdt
+                        h2 += vt2 * hdt
+                        etat = xt * eta
+                        ft0 = -kt * h0 - etat * vt0
+                        ft1 = -kt * h1 - etat * vt1
+                        ft2 = -kt * h2 - etat * vt2
+                        ftm2 = ft0 * ft0 + ft1 * ft1 + ft2 * ft2
+                        cap_t = mu * fn
+                        if ftm2 > cap_t * cap_t:
+                            slide = True
+                            sc = cap_t / math.sqrt(ftm2)
+                            ft0 *= sc
+                            ft1 *= sc
+                            ft2 *= sc
+                            ik = 1.0 / kt
+                            h0 = -(ft0 + etat * vt0) * ik
+                            h1 = -(ft1 + etat * vt1) * ik
+                            h2 = -(ft2 + etat * vt2) * ik
+                        hist[k, 0] = h0
+                        hist[k, 1] = h1
+                        hist[k, 2] = h2
+                        fi0 += ft0
+                        fi1 += ft1
+                        fi2 += ft2
+                        # torques: R_i n x ft on i, R_j n x ft on j
+                        t0 = n1 * ft2 - n2 * ft1
+                        t1 = n2 * ft0 - n0 * ft2
+                        t2 = n0 * ft1 - n1 * ft0
+                        tq[i, 0] += Ri * t0
+                        tq[i, 1] += Ri * t1
+                        tq[i, 2] += Ri * t2
+                        tq[j, 0] += Rj * t0
+                        tq[j, 1] += Rj * t1
+                        tq[j, 2] += Rj * t2
+                        if rec:
+                            rec_ft[k, 0] = -ft0
+                            rec_ft[k, 1] = -ft1
+                            rec_ft[k, 2] = -ft2
+                    if ROLL:
+                        q0 = w[i, 0] - w[j, 0]
+                        q1 = w[i, 1] - w[j, 1]
+                        q2 = w[i, 2] - w[j, 2]
+                        qn = q0 * n0 + q1 * n1 + q2 * n2
+                        q0 -= qn * n0
+                        q1 -= qn * n1
+                        q2 -= qn * n2
+                        qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+                        if qm < weps:
+                            qm = weps
+                        mr = mur * rstar * fn / qm
+                        tq[i, 0] -= mr * q0
+                        tq[i, 1] -= mr * q1
+                        tq[i, 2] -= mr * q2
+                        tq[j, 0] += mr * q0
+                        tq[j, 1] += mr * q1
+                        tq[j, 2] += mr * q2
+                    f[i, 0] += fi0
+                    f[i, 1] += fi1
+                    f[i, 2] += fi2
+                    f[j, 0] -= fi0
+                    f[j, 1] -= fi1
+                    f[j, 2] -= fi2
+                    sqm = math.sqrt(mi_inv * mj_inv)
+                    stiff[i] += kk * (mi_inv + sqm)
+                    stiff[j] += kk * (mj_inv + sqm)
+                    vir += fn * r
+                    sumfn += fn
+                    ncont += 1
+                    if rec:
+                        rec_on[k] = True
+                        rec_fn[k, 0] = fn * n0
+                        rec_fn[k, 1] = fn * n1
+                        rec_fn[k, 2] = fn * n2
+                        rec_ov[k] = delta
+                        rec_slide[k] = slide
+            nwall = 0
+            if GRAV:
+                lz = box[2]
+                for i in range(n):
+                    mi = 1.0 / inv_m[i]
+                    f[i, 2] -= mi * grav_g
+                    Ri = R[i]
+                    z = x[i, 2]
+                    for side in range(2):
+                        if side == 0:
+                            delta = Ri - z
+                            sgn = 1.0
+                        else:
+                            delta = z + Ri - lz
+                            sgn = -1.0
+                        if delta > 0.0:
+                            sq = math.sqrt(Ri * delta)
+                            kn = 2.0 * estar * sq
+                            fn = (2.0 / 3.0) * kn * delta
+                            if DMODE == 1:
+                                fn -= cdamp * mi * v[i, 2] * sgn
+                            elif DMODE >= 2:
+                                fn -= cdamp * math.sqrt(mi * kn) * v[i, 2] * sgn
+                            if fn < 0.0:
+                                fn = 0.0
+                            f[i, 2] += sgn * fn
+                            stiff[i] += 2.0 * kn * inv_m[i]
+                            nwall += 1
+            V = box[0] * box[1] * box[2]
+            P = vir / (3.0 * V)
+            om2 = 0.0
+            for i in range(n):
+                if stiff[i] > om2:
+                    om2 = stiff[i]
+            stats[S_P] = P
+            stats[S_SUMFN] = sumfn
+            stats[S_NC] = ncont
+            stats[S_OM2] = om2
+            stats[S_MAXOV] = maxov
+            stats[S_NWALL] = nwall
+            if s == nsteps:
+                break
+            # ------------------------------------------------- time step
+            if om2 > 0.0:
+                dt = frac * 2.0 / math.sqrt(om2)
+                if dt > dt_max:
+                    dt = dt_max
+            else:
+                dt = dt_max
+            # --------------------------------------------- kick and drift
+            ke = 0.0
+            for i in range(n):
+                im = inv_m[i]
+                for d in range(3):
+                    fa = f[i, d]
+                    vv = v[i, d]
+                    if LOCAL:
+                        if vv > 0.0:
+                            fa -= alpha * abs(fa)
+                        elif vv < 0.0:
+                            fa += alpha * abs(fa)
+                    vv = vv + fa * im * dt
+                    if BG:
+                        vv = vv / (1.0 + gbg * dt)
+                    v[i, d] = vv
+                    x[i, d] += vv * dt
+                    ke += vv * vv / im
+                if ROT:
+                    iI = inv_I[i]
+                    for d in range(3):
+                        ta = tq[i, d]
+                        ww = w[i, d]
+                        if LOCAL:
+                            if ww > 0.0:
+                                ta -= alpha * abs(ta)
+                            elif ww < 0.0:
+                                ta += alpha * abs(ta)
+                        ww = ww + ta * iI * dt
+                        if BG:
+                            ww = ww / (1.0 + grot * dt)
+                        w[i, d] = ww
+                        ke += ww * ww / iI
+            if not math.isfinite(ke):
+                prm[P_DT] = dt
+                return NONFINITE
+            stats[S_KE] = 0.5 * ke
+            if SERVO:
+                err = gain * (P - ptarget) / ptarget
+                if err > 1.0:
+                    err = 1.0
+                elif err < -1.0:
+                    err = -1.0
+                edot = edot_max * err
+                sc = 1.0 + edot * dt
+                for i in range(n):
+                    x[i, 0] *= sc
+                    x[i, 1] *= sc
+                    x[i, 2] *= sc
+                box[0] *= sc
+                box[1] *= sc
+                box[2] *= sc
+                stats[S_EDOT] = edot
+            prm[P_PENDING] = dt
+            prm[P_TIME] += dt
+            stats[S_STEPS] += 1
+        prm[P_DT] = dt
+        return OK
+
+    _CACHE[key] = chunk
+    return chunk

@@ -1,0 +1,110 @@
+"""``coordinon relax`` and ``python -m relax`` (kept light: numba loads only when a command runs).
+
+Exit status: 0 converged; 3 finished without reaching static equilibrium (the
+output file is still written, with ``info["converged"] = False``); 2 bad input.
+
+Output names: ``-o`` for one μ; otherwise ``<outdir>/<scene name>_mu<μ>.h5``
+with μ written by Python's ``format(mu, "g")`` (``rcp-line_mu0.001.h5``).
+The checkpoint of an output ``X.h5`` is ``X.h5.ckpt.npz``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def parse_mu_list(text: str) -> list[float]:
+    """``"0,0.001,0.1"`` -> [0.0, 0.001, 0.1]; every μ finite and ≥ 0."""
+    out = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            mu = float(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--mu: {part!r} is not a number (use e.g. --mu 0,0.01,0.1)") from None
+        if not (mu >= 0 and mu < float("inf")):
+            raise argparse.ArgumentTypeError(f"--mu: friction coefficients must be finite and >= 0, got {part}")
+        out.append(mu)
+    if not out:
+        raise argparse.ArgumentTypeError("--mu: give at least one value")
+    return out
+
+
+def output_name(scene, mu: float, outdir=".") -> Path:
+    """Default output path ``<outdir>/<scene name>_mu<μ:g>.h5``."""
+    return Path(outdir) / f"{scene.name}_mu{format(mu, 'g')}.h5"
+
+
+def add_arguments(p: argparse.ArgumentParser, series: bool = False) -> None:
+    p.add_argument("scene", help="scene file (TOML), e.g. scenes/rcp-line.toml")
+    p.add_argument("--mu", type=parse_mu_list, default=None,
+                   help="friction coefficient(s), comma separated (default: the scene's)")
+    p.add_argument("--input", default=None, help="start from this packing file instead of the scene's input")
+    p.add_argument("-o", "--output", default=None, help="output packing (.h5); one μ only")
+    p.add_argument("--outdir", default=".", help="folder for default output names (<scene>_mu<mu>.h5)")
+    p.add_argument("--resume", action="store_true", help="continue from the output's checkpoint")
+    p.add_argument("--checkpoint", default=None, help="checkpoint path (default: <output>.ckpt.npz)")
+    p.add_argument("--max-steps", type=int, default=None, help="override stop.max_steps")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+
+
+def run_command(args) -> int:
+    from hardpack import read
+
+    from .driver import run
+    from .scene import Scene
+
+    scene = Scene.from_toml(args.scene)
+    mus = args.mu if args.mu is not None else [scene.mu]
+    if args.output is not None and len(mus) > 1:
+        raise ValueError("-o/--output takes one μ; for a series use --outdir (names <scene>_mu<mu>.h5)")
+    if args.checkpoint is not None and len(mus) > 1:
+        raise ValueError("--checkpoint takes one μ; a series uses <output>.ckpt.npz per μ")
+    if not Path(args.outdir).is_dir():
+        raise FileNotFoundError(f"--outdir {args.outdir!r} does not exist; create it first")
+    packing = read(args.input) if args.input is not None else None
+    status = 0
+    for mu in mus:
+        out = Path(args.output) if args.output is not None else output_name(scene, mu, args.outdir)
+        if not out.parent.is_dir() and str(out.parent):
+            raise FileNotFoundError(f"output folder {str(out.parent)!r} does not exist; create it first")
+        ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt.npz")
+        result = run(scene, packing.copy() if packing is not None else None, mu=mu, checkpoint=ckpt,
+                     resume=args.resume and ckpt.is_file(), progress=not args.quiet, max_steps=args.max_steps)
+        result.info["scene"] = str(args.scene)
+        result.write(out)
+        print(f"{out}: mu={mu:g} phi={result.packing_fraction:.5f} Z={result.info['Z']:.4f} "
+              f"converged={result.info['converged']}")
+        if not result.info["converged"]:
+            print(f"relax: {out}: did NOT reach static equilibrium ({result.info['stop_reason']}); "
+                  f"continue with --resume", file=sys.stderr)
+            status = 3
+    return status
+
+
+def register(subparsers) -> None:
+    """Add ``coordinon relax``."""
+    p = subparsers.add_parser("relax", help="relax a packing with Hertz–Mindlin friction as a scene prescribes",
+                              description="Drive a packing to static equilibrium (scene file, friction μ).")
+    add_arguments(p)
+    p.set_defaults(func=run_command)
+
+
+def main(argv=None) -> int:
+    """``python -m relax SCENE --mu 0,0.1,1`` (the per-μ series)."""
+    from .scene import SceneError
+
+    p = argparse.ArgumentParser(prog="python -m relax",
+                                description="Relax a packing at one or several friction coefficients μ.")
+    add_arguments(p, series=True)
+    args = p.parse_args(argv)
+    try:
+        return run_command(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (SceneError, ValueError, TypeError, FileNotFoundError) as exc:
+        print(f"relax: error: {exc}", file=sys.stderr)
+        return 2

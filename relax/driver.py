@@ -1,0 +1,248 @@
+"""``relax.run`` (this module: ``relax.driver``): drive a packing to static mechanical equilibrium as a scene prescribes.
+
+Stop criteria (all must hold, after ``stop.min_steps`` steps):
+
+- max_i |F_i| / ⟨f_n⟩ < ``stop.force_tol`` (and the same for torques over
+  ⟨f_n⟩⟨R⟩), F_i the net force on grain i, ⟨f_n⟩ the mean normal contact force;
+- (E_kin / N) / (⟨f_n⟩ d̄) < ``stop.ke_tol``, d̄ the mean diameter;
+- with the pressure servo: |P − P_target| / P_target < ``stop.pressure_tol``.
+
+A run that reaches ``stop.max_steps`` or ``stop.max_wall_time`` first
+returns with ``info["converged"] = False`` (the CLI then exits with status 3).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hardpack.packing import Packing
+
+from . import _kernels_step as K
+from .checkpoint import fingerprint, read_checkpoint, write_checkpoint
+from .contacts import mechanical_coordination, stress_tensor
+from .engine import Engine
+from .protocols import starting_packing, unjam
+from .scene import Scene
+
+_FP_EXCLUDE = ("stop.", "output.")
+
+
+def _validate_packing(packing: Packing, skin_rel: float) -> None:
+    for name, arr in (("positions", packing.positions), ("radii", packing.radii), ("box", packing.box)):
+        if not np.all(np.isfinite(arr)):
+            bad = np.flatnonzero(~np.isfinite(np.asarray(arr).reshape(len(arr), -1)).all(axis=1))
+            raise ValueError(f"input packing: {name} contains NaN or inf (first at index {int(bad[0])}); "
+                             "fix or remove those grains before relaxing")
+    if np.any(packing.radii <= 0):
+        raise ValueError("input packing: radii must be > 0")
+    cut = 2.0 * float(packing.radii.max()) * (1.0 + skin_rel) + 2.0 * skin_rel * float(packing.radii.mean())
+    if packing.box.min() <= 2.0 * cut:
+        raise ValueError(f"input packing: the smallest box length {packing.box.min():.4g} must exceed twice the "
+                         f"neighbour cutoff {cut:.4g} (2 R_max + skin); use more grains or a smaller protocol.skin")
+
+
+def _say(msg: str, progress: bool) -> None:
+    if progress:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume: bool = False,
+        progress: bool = True, max_steps: int | None = None) -> Packing:
+    """Relax ``packing`` to static equilibrium under ``scene``.
+
+    Parameters
+    ----------
+    scene : Scene or path
+        A scene (or a TOML file read with :meth:`Scene.from_toml`).
+    packing : Packing or path, optional
+        The starting packing (length unit arbitrary; the mean radius is mapped
+        to ``material.radius``).  Default: the scene's input file or random start.
+    mu : float, optional
+        Friction coefficient μ ≥ 0, overriding the scene (μ = 0: frictionless kernel).
+    checkpoint : path, optional
+        Checkpoint file, written atomically every ``output.checkpoint_interval``
+        seconds and on Ctrl-C; removed when the run converges.
+    resume : bool
+        Continue from ``checkpoint`` (same scene, μ and N, checked by fingerprint).
+    progress : bool
+        A progress line on stderr every ``output.progress_interval`` seconds.
+    max_steps : int, optional
+        Override ``stop.max_steps`` (e.g. to simulate an interrupted run in tests).
+
+    Returns
+    -------
+    Packing
+        Positions and box in the input length unit (``info["length_scale_m"]``
+        metres per unit), the force network in ``contacts`` (``i, j, shift,
+        overlap, fn, ft, sliding``), ``particle_data`` (``rattler``,
+        ``force_residual`` N, ``torque_residual`` N·m, ``z_mech``) and the
+        ``info`` keys documented in docs/relax.md.
+
+    Raises
+    ------
+    ValueError
+        Bad input (NaN, μ < 0, box too small), before any work.
+    FloatingPointError
+        If the integration blows up (never happens within the stability bound).
+    """
+    t_start = time.perf_counter()
+    if not isinstance(scene, Scene):
+        scene = Scene.from_toml(scene)
+    if mu is not None:
+        scene = scene.with_mu(mu)
+    mu = scene.mu
+    params = scene.params
+    if packing is None:
+        packing = starting_packing(scene)
+    elif not isinstance(packing, Packing):
+        from hardpack import read
+        packing = read(packing)
+    _validate_packing(packing, float(params.get("protocol.skin", 0.1)))
+    mat = scene.material
+    length_scale = mat.length_scale_m(float(packing.radii.mean()))
+    positions, box = packing.positions.copy(), packing.box.copy()
+    phi_input = packing.packing_fraction
+    if scene.protocol == "rcp":
+        positions, box = unjam(positions, box, packing.radii, float(params["protocol.unjam_dphi"]))
+    engine = Engine(positions, packing.radii, box, scene.effects, params, mat, length_scale, mu)
+    shake = float(params.get("protocol.shake", 0.0))
+    if shake > 0 and engine.servo and not resume:
+        # RCP-line unjamming: random velocities, rms shake * sqrt(P_target / rho) per component
+        rng = np.random.default_rng(scene.seed)
+        vel = rng.normal(size=engine.v.shape) * shake * math.sqrt(engine.prm[K.P_PT])
+        engine.v[:] = vel - vel.mean(axis=0)
+    n = engine.n
+    fp = fingerprint({k: v for k, v in params.items() if not k.startswith(_FP_EXCLUDE)}, mu, n)
+    spent_before = 0.0
+    if resume:
+        if checkpoint is None:
+            raise ValueError("resume: needs a checkpoint path")
+        arrays, header = read_checkpoint(checkpoint)
+        if header.get("fingerprint") != fp:
+            raise ValueError(f"{checkpoint}: checkpoint was written for another scene, μ or N "
+                             f"(fingerprint {header.get('fingerprint')} != {fp}); delete it or drop --resume")
+        engine.load_state(arrays)
+        spent_before = float(header.get("wall_time_s", 0.0))
+        _say(f"relax: resumed from {checkpoint} at step {engine.steps}", progress)
+
+    force_tol = float(params["stop.force_tol"])
+    ke_tol = float(params["stop.ke_tol"])
+    p_tol = float(params["stop.pressure_tol"])
+    max_steps = int(params["stop.max_steps"] if max_steps is None else max_steps)
+    min_steps = int(params["stop.min_steps"])
+    max_wall = float(params["stop.max_wall_time"])
+    ck_every = float(params["output.checkpoint_interval"])
+    pr_every = float(params["output.progress_interval"])
+    p_target = engine.prm[K.P_PT]
+    dbar = 2.0 * float(engine.R.mean())
+
+    def header():
+        return {"fingerprint": fp, "scene": scene.path, "mu": mu, "n": n, "steps": engine.steps,
+                "wall_time_s": spent_before + time.perf_counter() - t_start}
+
+    def measures():
+        fr = engine.force_ratio()
+        mf = engine.mean_fn_red
+        ke = engine.kinetic_energy_red() / n
+        ke_ratio = ke / (mf * dbar) if mf > 0 else math.inf
+        perr = abs(engine.pressure_red - p_target) / p_target if engine.servo else 0.0
+        return fr, ke_ratio, perr, ke
+
+    chunk = 200
+    last_pr = last_ck = time.perf_counter()
+    converged = False
+    reason = "max_steps"
+    try:
+        while True:
+            fr, ke_ratio, perr, _ = measures()
+            if engine.steps >= min_steps and fr < force_tol and ke_ratio < ke_tol and perr < p_tol:
+                converged, reason = True, "converged"
+                break
+            if engine.steps >= max_steps:
+                reason = "max_steps"
+                break
+            now = time.perf_counter()
+            if spent_before + now - t_start > max_wall:
+                reason = "max_wall_time"
+                break
+            if now - last_pr >= pr_every:
+                last_pr = now
+                _say(f"relax: step {engine.steps:>9d}  phi={engine.phi:.5f}  "
+                     f"P={engine.pressure_red * mat.shear_modulus:.4g} Pa  contacts={int(engine.stats[K.S_NC])}  "
+                     f"F_res/<f>={fr:.2e}  KE={ke_ratio:.2e}  dt={engine.prm[K.P_DT] * engine.tau_s:.3g} s", progress)
+            if checkpoint is not None and now - last_ck >= ck_every:
+                last_ck = now
+                write_checkpoint(checkpoint, engine.state_arrays(), header())
+            t0 = time.perf_counter()
+            engine.step(min(chunk, max_steps - engine.steps))
+            el = time.perf_counter() - t0
+            if el < 0.05 and chunk < 20000:
+                chunk *= 2
+            elif el > 0.4 and chunk > 50:
+                chunk //= 2
+    except KeyboardInterrupt:
+        if checkpoint is not None:
+            write_checkpoint(checkpoint, engine.state_arrays(), header())
+            _say(f"relax: interrupted; state saved to {checkpoint} (continue with resume)", progress)
+        raise
+    if checkpoint is not None:
+        if converged:
+            Path(checkpoint).unlink(missing_ok=True)
+        else:
+            write_checkpoint(checkpoint, engine.state_arrays(), header())
+    fr, ke_ratio, perr, ke = measures()
+    wall = spent_before + time.perf_counter() - t_start
+    out = _result(scene, packing, engine, mu, converged, reason, fr, ke, wall, length_scale, phi_input)
+    _say(f"relax: {reason} after {engine.steps} steps, {wall:.1f} s: phi={out.packing_fraction:.5f} "
+         f"Z={out.info['Z']:.4f} P={out.info['pressure']:.4g} Pa rattlers={out.info['n_rattlers']}", progress)
+    return out
+
+
+def _result(scene, packing, engine: Engine, mu, converged, reason, fr, ke, wall, length_scale, phi_input):
+    table = engine.evaluate()
+    n = engine.n
+    k = scene.rattler_min_contacts(mu)
+    Z, rattler, z_mech = mechanical_coordination(n, table["i"], table["j"], k)
+    vol_m3 = float(np.prod(engine.box)) * length_scale ** 3
+    stress = stress_tensor(table["rij"] * length_scale, table["fn"], table["ft"], vol_m3)
+    pressure = float(np.trace(stress) / 3.0)
+    force_res = engine.f * engine.force_n
+    torque_res = (engine.tq * engine.force_n * length_scale) if engine.rot else np.zeros((n, 3))
+    info = {}
+    for key, value in packing.info.items():
+        info[key if key.startswith("input_") else f"input_{key}"] = value
+    info.update({
+        "stage": "relax", "scene": str(scene.path) if scene.path else scene.name, "scene_name": scene.name,
+        "protocol": scene.protocol, "mu": float(mu), "effects": sorted(engine.effects if mu > 0 else
+                                                                      set(engine.effects) - {"friction"}),
+        "Z": float(Z), "n_rattlers": int(rattler.sum()),
+        "rattler_rule": f"iterative: fewer than {k} force-carrying contacts with non-rattlers",
+        "rattler_min_contacts": int(k),
+        "pressure": pressure, "stress": stress,
+        "target_pressure": float(scene.params.get("effects.pressure.target", float("nan"))),
+        "converged": bool(converged), "stop_reason": reason, "steps": int(engine.steps),
+        "wall_time_s": float(wall), "ke_per_grain": float(ke * engine.energy_j),
+        "max_unbalanced_force_ratio": float(fr), "length_scale_m": float(length_scale),
+        "time_unit_s": float(engine.tau_s), "simulated_time_s": float(engine.prm[K.P_TIME] * engine.tau_s),
+        "phi": float(engine.phi), "phi_input": float(phi_input), "n_contacts": int(table["i"].shape[0]),
+        "sliding_fraction": float(table["sliding"].mean()) if table["i"].shape[0] else 0.0,
+        "shear_modulus_pa": scene.material.shear_modulus, "poisson_ratio": scene.material.poisson_ratio,
+        "density_kg_m3": scene.material.density, "grain_radius_m": scene.material.radius,
+    })
+    contacts = {key: table[key] for key in ("i", "j", "shift", "overlap", "fn", "ft", "sliding")}
+    pos = engine.x.copy()
+    if engine.grav:
+        pos[:, 2] = np.clip(pos[:, 2], 0.0, np.nextafter(engine.box[2], 0.0))
+    vel = engine.v * (1.0 / engine.tau_s)
+    return Packing(pos, engine.R, engine.box, velocities=vel, info=info,
+                   particle_data={"rattler": rattler, "force_residual": force_res, "torque_residual": torque_res,
+                                  "z_mech": z_mech},
+                   contacts=contacts, contacts_attrs={"mu": float(mu), "force_unit": "N",
+                                                      "overlap_unit": "input length unit",
+                                                      "convention": "fn, ft: force on j from i; "
+                                                                    "x_j + shift*L - x_i = r_ij"})

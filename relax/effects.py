@@ -1,0 +1,57 @@
+"""The effects a scene may declare, and their parameters.
+
+A scene starts with no effects except Hertz normal contact; each declared
+effect adds its force or torque (HOOMD-style ``forces=[...]``).  The set of
+declared effects selects a compiled kernel (:mod:`relax._kernels_step`), so an
+absent effect costs nothing: no per-contact branch, no storage.
+
+Effects
+-------
+hertz
+    Hertz normal force F_n = (4/3) E* √R* δ^{3/2} with normal damping
+    ``none`` | ``viscous`` (η = γ_n m*) | ``restitution`` (η = -2√(5/6) β √(m* k_n),
+    β = ln e / √(ln² e + π²)) | ``tsuji`` (η = α(e) √(m* k_n), Tsuji et al. 1992).
+    Always present.
+friction
+    Mindlin tangential spring k_t = 8 G* √(R* δ) with per-contact displacement
+    history and the Coulomb cap |F_t| ≤ μ F_n; grains rotate.  Dropped when μ = 0.
+rolling
+    Constant-torque rolling resistance |M_r| ≤ μ_r R* F_n (grains rotate).
+background_damping
+    Viscous drag on every grain: F = -γ m v, M = -γ_r I ω.
+local_damping
+    Cundall's local non-viscous damping: F_a -= α |F_a| sign(v_a) per component.
+pressure
+    Isotropic servo on the box strain rate toward a target pressure.
+gravity
+    Uniform gravity -g ẑ with flat frictionless Hertz walls at z = 0 and z = L_z
+    (z is then not periodic).
+"""
+
+from __future__ import annotations
+
+ALL_EFFECTS = ("hertz", "friction", "rolling", "background_damping", "local_damping", "pressure", "gravity")
+
+NORMAL_DAMPING = {"none": 0, "viscous": 1, "restitution": 2, "tsuji": 3}
+
+
+def rotates(effects: frozenset) -> bool:
+    """Whether grains carry angular velocity (friction or rolling resistance present)."""
+    return "friction" in effects or "rolling" in effects
+
+
+def tsuji_alpha(e: float) -> float:
+    """Tsuji's damping prefactor α(e) for Hertz contacts (polynomial fit used by LAMMPS ``tsuji``)."""
+    return (1.2728 - 4.2783 * e + 11.087 * e ** 2 - 22.348 * e ** 3 + 27.467 * e ** 4
+            - 18.022 * e ** 5 + 4.8218 * e ** 6)
+
+
+def restitution_beta(e: float) -> float:
+    """β = ln e / √(ln² e + π²) (≤ 0); the restitution damping prefactor is -2√(5/6) β."""
+    import math
+    if e >= 1.0:
+        return 0.0
+    if e <= 0.0:
+        return -1.0
+    le = math.log(e)
+    return le / math.sqrt(le * le + math.pi ** 2)

@@ -1,0 +1,330 @@
+"""The relaxer's state object and stepping (jax-md/HOOMD style: state + step).
+
+:class:`Engine` holds every array of a running relaxation in reduced units
+(see :mod:`relax.material`): positions in the input packing's length unit,
+masses in ρℓ³, forces in Gℓ², time in τ = ℓ√(ρ/G).  ``Engine.step(n)`` advances
+n time steps with the kernel compiled for the scene's effect set;
+``Engine.evaluate()`` returns the per-contact force network.  Checkpointing
+is "write the state" (:mod:`relax.checkpoint`).
+
+Array shapes (N grains, M neighbour-list capacity)
+--------------------------------------------------
+x, v, f : (N, 3)            positions, velocities, net contact (+gravity) force
+w, tq   : (N, 3) or (0, 3)  angular velocity and torque (only if grains rotate)
+hist    : (M, 3) or (0, 3)  Mindlin tangential displacement (only with friction)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _kernels_step as K
+from ._kernels_neighbors import build_half_list, remap_history, wrap_into
+from .effects import NORMAL_DAMPING, restitution_beta, rotates, tsuji_alpha
+
+
+def reference_overlap(effects, params, radii, box, estar_red) -> float:
+    """A typical contact overlap δ_ref (length unit) for the time-step cap.
+
+    With the pressure servo: the overlap of a Hertz contact carrying the mean
+    force of a packing at the target pressure, F = π d² P / (Z φ) with Z = 6,
+    φ = 0.64 (from P = Z φ F / (π d²), the contact virial of monodisperse
+    spheres).  With gravity: the same at the pressure ρ g L_z at the floor.
+    Otherwise 10⁻⁴ of a mean diameter.
+    """
+    d = 2.0 * float(np.mean(radii))
+    p_red = None
+    if "pressure" in effects:
+        p_red = params["_p_target_red"]
+    elif "gravity" in effects:
+        p_red = max(params["_g_red"] * box[2] * 0.6, 1e-300)
+    if p_red is None:
+        return 1e-4 * d
+    force = math.pi * d * d * p_red / (6.0 * 0.64)
+    rstar = d / 4.0
+    return (3.0 * force / (4.0 * estar_red * math.sqrt(rstar))) ** (2.0 / 3.0)
+
+
+class Engine:
+    """Arrays and kernel of one relaxation.
+
+    Parameters
+    ----------
+    positions : ndarray (N, 3)
+        Length unit of the input packing.
+    radii : ndarray (N,)
+    box : ndarray (3,)
+    effects : frozenset of str
+    params : dict
+        Scene parameters in SI (``Scene.params``) plus ``mu``.
+    material : relax.material.Material
+    length_scale_m : float
+        Metres per length unit.
+    """
+
+    def __init__(self, positions, radii, box, effects, params, material, length_scale_m, mu: float):
+        self.effects = frozenset(effects)
+        self.fric = "friction" in self.effects and mu > 0
+        self.roll = "rolling" in self.effects
+        self.rot = rotates(self.effects) and (self.fric or self.roll)
+        self.grav = "gravity" in self.effects
+        self.servo = "pressure" in self.effects
+        n = positions.shape[0]
+        self.n = n
+        self.material = material
+        self.length_scale_m = float(length_scale_m)
+        self.tau_s = material.time_unit_s(self.length_scale_m)
+        self.force_n = material.force_unit_n(self.length_scale_m)
+        self.stress_pa = material.shear_modulus
+        self.energy_j = self.force_n * self.length_scale_m
+        self.mu = float(mu)
+        self.R = np.ascontiguousarray(radii, dtype=np.float64)
+        mass = 4.0 / 3.0 * math.pi * self.R ** 3
+        self.mass = mass
+        self.inv_m = 1.0 / mass
+        self.x = np.ascontiguousarray(positions, dtype=np.float64).copy()
+        self.v = np.zeros((n, 3))
+        self.f = np.zeros((n, 3))
+        self.stiff = np.zeros(n)
+        if self.rot:
+            self.w = np.zeros((n, 3))
+            self.tq = np.zeros((n, 3))
+            self.inv_I = 1.0 / (0.4 * mass * self.R ** 2)
+        else:  # a frictionless scene stores and integrates no rotations
+            self.w = np.zeros((0, 3))
+            self.tq = np.zeros((0, 3))
+            self.inv_I = np.zeros(0)
+        self.box = np.array(box, dtype=np.float64)
+        self.box_ref = self.box.copy()
+        self.xref = self.x.copy()
+        self.periodic = np.array([True, True, not self.grav])
+        self.skin = float(params.get("protocol.skin", 0.1)) * 2.0 * float(self.R.mean())
+        cap = max(16, int(8 * n))
+        self.start = np.zeros(n + 1, np.int64)
+        self.nbj = np.zeros(cap, np.int64)
+        self.nbs = np.zeros((cap, 3), np.int32)
+        self.hist = np.zeros((cap, 3)) if self.fric else np.zeros((0, 3))
+        self.stats = np.zeros(K.N_STATS)
+        self.prm = self._make_prm(params)
+        self.kernel = K.make_chunk(self.fric, self.roll, NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
+                                   "background_damping" in self.effects, "local_damping" in self.effects,
+                                   self.servo, self.grav)
+        self.steps = 0
+        self.rebuild()
+        self._empty3 = np.zeros((0, 3))
+        self._empty1 = np.zeros(0)
+        self._emptyb = np.zeros(0, np.bool_)
+        self.step(0)
+
+    # ------------------------------------------------------------ parameters
+    def _make_prm(self, params) -> np.ndarray:
+        mat = self.material
+        tau = self.tau_s
+        prm = np.zeros(K.N_PRM)
+        estar = mat.effective_young_reduced
+        prm[K.P_ESTAR] = estar
+        prm[K.P_G8] = 8.0 * mat.effective_shear_reduced
+        prm[K.P_MU] = self.mu
+        mode = params.get("effects.hertz.damping", "none")
+        e = float(params.get("effects.hertz.restitution", 0.5))
+        if mode == "viscous":
+            prm[K.P_DAMP] = float(params["effects.hertz.gamma"]) * tau
+        elif mode == "restitution":
+            prm[K.P_DAMP] = -2.0 * math.sqrt(5.0 / 6.0) * restitution_beta(e)
+        elif mode == "tsuji":
+            prm[K.P_DAMP] = tsuji_alpha(e)
+        prm[K.P_XT] = float(params.get("effects.friction.tangential_damping", 1.0))
+        prm[K.P_MUR] = float(params.get("effects.rolling.mu_r", 0.0))
+        prm[K.P_GBG] = float(params.get("effects.background_damping.translational", 0.0)) * tau
+        prm[K.P_GROT] = float(params.get("effects.background_damping.rotational", 0.0)) * tau
+        prm[K.P_ALPHA] = float(params.get("effects.local_damping.alpha", 0.0))
+        d = 2.0 * float(self.R.mean())
+        local = dict(params)
+        if self.servo:
+            p_red = float(params["effects.pressure.target"]) / mat.shear_modulus
+            prm[K.P_PT] = p_red
+            prm[K.P_EDOT] = float(params["effects.pressure.max_inertial_number"]) * math.sqrt(p_red) / d
+            prm[K.P_GAIN] = float(params.get("effects.pressure.gain", 1.0))
+            local["_p_target_red"] = p_red
+        if self.grav:
+            g_red = float(params["effects.gravity.g"]) * tau * tau / self.length_scale_m
+            prm[K.P_G] = g_red
+            local["_g_red"] = g_red
+        frac = float(params.get("timestep.fraction", 0.5))
+        prm[K.P_FRAC] = frac
+        dref = reference_overlap(self.effects, local, self.R, self.box, estar)
+        # also cover the overlaps present at the start
+        from hardpack.neighbors import near_pairs
+        i, j, gap, _ = near_pairs(np.mod(self.x, self.box), self.R, self.box, 0.0, relative=False) \
+            if not self.grav else (None, None, np.zeros(0), None)
+        if gap.size:
+            dref = max(dref, float(-gap.min()))
+        rstar = float(self.R.mean()) / 2.0
+        kn = 2.0 * estar * math.sqrt(rstar * dref) * (1.0 + (3.5 * prm[K.P_G8] / (2.0 * estar) if self.fric else 0.0))
+        om2 = 12.0 * kn / float(self.mass.min())
+        prm[K.P_DTMAX] = frac * 2.0 / math.sqrt(om2)
+        prm[K.P_DT] = prm[K.P_DTMAX]
+        prm[K.P_SKIN] = self.skin
+        prm[K.P_WEPS] = 1e-12
+        return prm
+
+    # --------------------------------------------------------------- lists
+    def rebuild(self) -> None:
+        """Wrap positions and rebuild the neighbour list, keeping tangential history."""
+        xw = np.empty_like(self.x)
+        wrap_into(self.x, self.box, self.periodic, xw)
+        while True:
+            cap = self.nbj.shape[0]
+            st = np.zeros(self.n + 1, np.int64)
+            j2 = np.zeros(cap, np.int64)
+            s2 = np.zeros((cap, 3), np.int32)
+            need = build_half_list(xw, self.R, self.box, self.periodic, self.skin, st, j2, s2)
+            if need <= cap:
+                break
+            self._grow(int(need * 1.3) + 16)
+        if self.fric:
+            h2 = np.zeros((cap, 3))
+            remap_history(self.start, self.nbj, self.hist, st, j2, h2)
+            self.hist = h2
+        self.start, self.nbj, self.nbs = st, j2, s2
+        self.x[:] = xw
+        self.xref[:] = xw
+        self.box_ref[:] = self.box
+
+    def _grow(self, cap: int) -> None:
+        m = self.nbj.shape[0]
+        nbj = np.zeros(cap, np.int64)
+        nbs = np.zeros((cap, 3), np.int32)
+        nbj[:m] = self.nbj
+        nbs[:m] = self.nbs
+        self.nbj, self.nbs = nbj, nbs
+        if self.fric:
+            h = np.zeros((cap, 3))
+            h[:m] = self.hist
+            self.hist = h
+
+    # ---------------------------------------------------------------- step
+    def step(self, nsteps: int, record: bool = False):
+        """Advance ``nsteps`` time steps; with ``record`` fill the contact table at the end.
+
+        Raises
+        ------
+        FloatingPointError
+            If a non-finite velocity appears (a blow-up); the state is then
+            not written anywhere.
+        """
+        done0 = self.stats[K.S_STEPS]
+        target = done0 + nsteps
+        while True:
+            remaining = int(target - self.stats[K.S_STEPS])
+            if record:
+                cap = self.nbj.shape[0]
+                self.rec_fn = np.zeros((cap, 3))
+                self.rec_ft = np.zeros((cap, 3))
+                self.rec_ov = np.zeros(cap)
+                self.rec_slide = np.zeros(cap, np.bool_)
+                self.rec_on = np.zeros(cap, np.bool_)
+                rec = (self.rec_fn, self.rec_ft, self.rec_ov, self.rec_slide, self.rec_on)
+            else:
+                rec = (self._empty3, self._empty3, self._empty1, self._emptyb, self._emptyb)
+            code = self.kernel(self.x, self.v, self.w, self.f, self.tq, self.R, self.inv_m, self.inv_I,
+                               self.box, self.box_ref, self.xref, self.periodic, self.start, self.nbj,
+                               self.nbs, self.hist, self.prm, self.stats, remaining, record, *rec, self.stiff)
+            if code == K.OK:
+                break
+            if code == K.OVERFLOW:
+                self._grow(int(self.stats[K.S_NEED] * 1.3) + 16)
+                continue
+            raise FloatingPointError(
+                f"relax: non-finite velocity at step {int(self.stats[K.S_STEPS])} (time step {self.prm[K.P_DT]:.3g} τ); "
+                "lower timestep.fraction or add damping")
+        self.steps = int(self.stats[K.S_STEPS])
+
+    # ------------------------------------------------------------ measures
+    @property
+    def pressure_red(self) -> float:
+        return float(self.stats[K.S_P])
+
+    @property
+    def mean_fn_red(self) -> float:
+        nc = self.stats[K.S_NC]
+        return float(self.stats[K.S_SUMFN] / nc) if nc > 0 else 0.0
+
+    def kinetic_energy_red(self) -> float:
+        ke = 0.5 * float(np.sum(self.mass[:, None] * self.v ** 2))
+        if self.rot:
+            ke += 0.5 * float(np.sum((1.0 / self.inv_I)[:, None] * self.w ** 2))
+        return ke
+
+    def force_ratio(self) -> float:
+        """max_i |F_i| / ⟨f_n⟩ (and the torque analogue max_i |τ_i| / (⟨f_n⟩ ⟨R⟩)); inf without contacts."""
+        mf = self.mean_fn_red
+        if mf <= 0.0:
+            return math.inf
+        r = float(np.sqrt(np.max(np.einsum("ij,ij->i", self.f, self.f)))) / mf
+        if self.rot:
+            t = float(np.sqrt(np.max(np.einsum("ij,ij->i", self.tq, self.tq)))) / (mf * float(self.R.mean()))
+            r = max(r, t)
+        return r
+
+    @property
+    def phi(self) -> float:
+        return float(4.0 / 3.0 * math.pi * np.sum(self.R ** 3) / np.prod(self.box))
+
+    def evaluate(self) -> dict:
+        """Rebuild the list on wrapped positions, evaluate forces and return the contact table.
+
+        Returns
+        -------
+        dict
+            ``i, j`` (int64), ``shift`` (M,3 int32; x_j + shift·L − x_i is the
+            separation), ``overlap`` (M, length unit), ``fn`` (M,3, N: normal
+            force on j from i), ``ft`` (M,3, N: tangential force on j from i),
+            ``sliding`` (M, bool), ``rij`` (M,3, length unit).
+        """
+        self.rebuild()
+        self.step(0, record=True)
+        on = np.flatnonzero(self.rec_on[: self.start[-1]])
+        rows = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(self.start))
+        i = rows[on]
+        j = self.nbj[on].astype(np.int64)
+        shift = self.nbs[on].astype(np.int32)
+        rij = self.x[j] + shift * self.box - self.x[i]
+        return {"i": i, "j": j, "shift": shift, "overlap": self.rec_ov[on].copy(),
+                "fn": self.rec_fn[on] * self.force_n, "ft": self.rec_ft[on] * self.force_n,
+                "sliding": self.rec_slide[on].copy(), "rij": rij}
+
+    # --------------------------------------------------------- state i/o
+    def state_arrays(self) -> dict:
+        """Everything needed to continue exactly (for checkpoints): the neighbour list is kept as is."""
+        m = int(self.start[-1])
+        out = {"x": self.x, "v": self.v, "w": self.w, "box": self.box, "prm": self.prm, "stats": self.stats,
+               "box_ref": self.box_ref, "xref": self.xref, "start": self.start, "nbj": self.nbj[:m],
+               "nbs": self.nbs[:m]}
+        if self.fric:
+            out["hist"] = self.hist[:m]
+        return {k: np.array(v) for k, v in out.items()}
+
+    def load_state(self, s: dict) -> None:
+        """Restore :meth:`state_arrays` output (same N and effect set); the run continues exactly."""
+        if s["x"].shape != self.x.shape:
+            raise ValueError(f"checkpoint: has {s['x'].shape[0]} grains, the run has {self.n}")
+        if self.fric != ("hist" in s):
+            raise ValueError("checkpoint: written with another friction setting")
+        for name in ("x", "v", "box", "prm", "stats", "box_ref", "xref"):
+            getattr(self, name)[:] = s[name]
+        if self.rot:
+            self.w[:] = s["w"]
+        m = s["nbj"].shape[0]
+        cap = max(self.nbj.shape[0], m + 16)
+        self.start = np.array(s["start"], np.int64)
+        self.nbj = np.zeros(cap, np.int64)
+        self.nbj[:m] = s["nbj"]
+        self.nbs = np.zeros((cap, 3), np.int32)
+        self.nbs[:m] = s["nbs"]
+        if self.fric:
+            self.hist = np.zeros((cap, 3))
+            self.hist[:m] = s["hist"]
+        self.steps = int(self.stats[K.S_STEPS])

@@ -1,0 +1,41 @@
+"""Shared helpers for the relax tests (not a test module)."""
+
+import math
+
+import numpy as np
+
+from relax.engine import Engine
+from relax.material import Material
+
+MAT = Material()
+ESTAR = MAT.effective_young_reduced
+GSTAR = MAT.effective_shear_reduced
+
+
+def params(**kw):
+    """Scene-style parameter dict (SI) with no damping unless asked."""
+    p = {"effects.hertz.damping": "none", "effects.hertz.restitution": 0.5, "timestep.fraction": 0.2,
+         "protocol.skin": 0.1, "effects.friction.tangential_damping": 1.0}
+    p.update({k.replace("__", "."): v for k, v in kw.items()})
+    return p
+
+
+def engine(positions, radii, box, effects=("hertz",), mu=0.0, **kw):
+    eff = frozenset(effects) | {"hertz"}
+    if mu > 0:
+        eff = eff | {"friction"}
+    return Engine(np.asarray(positions, float), np.asarray(radii, float), np.asarray(box, float), eff,
+                  params(**kw), MAT, 1e-4, mu)
+
+
+def hertz_force(delta, r1=0.5, r2=0.5):
+    """Closed-form Hertz force (reduced units): (4/3) E* sqrt(R*) delta^(3/2)."""
+    rstar = r1 * r2 / (r1 + r2)
+    return 4.0 / 3.0 * ESTAR * math.sqrt(rstar) * delta ** 1.5
+
+
+def elastic_energy(eng):
+    """Σ (8/15) E* √R* δ^{5/2} over contacts (reduced units), from a fresh evaluation."""
+    t = eng.evaluate()
+    rstar = eng.R[t["i"]] * eng.R[t["j"]] / (eng.R[t["i"]] + eng.R[t["j"]])
+    return float(np.sum(8.0 / 15.0 * ESTAR * np.sqrt(rstar) * t["overlap"] ** 2.5))

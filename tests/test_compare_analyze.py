@@ -1,0 +1,97 @@
+"""compare.analyze: one row per packing, on FCC, a relaxed synthetic packing and the reference packing."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hardpack import Packing, near_pairs
+from hardpack.export import read_xyzd
+from compare import theory
+from compare.analyze import ROW_KEYS, analyze, format_table
+
+
+def fcc(n_cells=4, a=1.0):
+    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
+    pos = ((g[:, None, :] + base[None]) * a).reshape(-1, 3)
+    return Packing(pos, a / (2.0 * math.sqrt(2.0)), n_cells * a)
+
+
+def test_fcc_row():
+    p = fcc(4)
+    row = analyze(p, progress=False)
+    assert set(ROW_KEYS) <= set(row)
+    assert row["N"] == 256
+    assert row["Z"] == pytest.approx(12) and row["Z_gz0"] == pytest.approx(12)
+    assert row["n_rattlers"] == 0
+    assert row["vvor_mean"] == pytest.approx(p.volume / p.n, rel=1e-9)
+    assert row["ws_mean"] == pytest.approx(1 / p.packing_fraction - 1, rel=2e-3)
+    assert row["ws_theory"] == pytest.approx(2 * math.sqrt(3) / row["z"])
+    assert math.isnan(row["X_estimate"])        # Z = 12 > 6: outside the isostatic ensemble
+    assert row["k_gamma"] > 1e12                # all cells equal: variance only from rounding
+    json.dumps(row)                             # JSON-serialisable
+
+
+def test_reference_packing_row(validation_dir):
+    p = read_xyzd(validation_dir / "packing-generation-n10000" / "packing.xyzd", diameter=1.0)
+    row = analyze(p, progress=False)
+    # facts of this packing: φ = N π/(6 L³); frictionless jammed → Z close to isostatic 6
+    assert row["phi"] == pytest.approx(10000 * math.pi / 6 / 20.0823593086113 ** 3, rel=1e-12)
+    assert 5.9 < row["Z"] < 6.1
+    assert row["Z_gz0"] < row["Z"]              # rattlers dilute g_z(0)
+    assert row["z"] > row["Z"]                  # Eq. (coord_low): Z ≤ z
+    # direction-averaged w^s equals 1/φ − 1 exactly for equal spheres (volumes tile the box)
+    assert row["ws_mean"] == pytest.approx(1 / row["phi"] - 1, rel=2e-3)
+    assert row["vquad_rel_err"] < 2e-3
+    assert 10 < row["k_gamma"] < 20            # Aste et al. report k ≈ 12 near RCP
+    assert row["Z_source"] == "contact_tol" and row["mu"] is None
+
+
+def test_relaxed_row_reads_info():
+    p = fcc(4)
+    i, j, gap, rij = near_pairs(p.positions, p.radii, p.box, 1e-9)
+    fn = rij / np.linalg.norm(rij, axis=1)[:, None]
+    fn[::4] = 0.0
+    q = Packing(p.positions, p.radii, p.box, info={"mu": 0.3, "protocol": "rcp"},
+                contacts={"i": i, "j": j, "fn": fn})
+    row, det = analyze(q, progress=False, details=True, force_tol=1e-12)
+    assert row["Z_source"] == "forces" and row["mu"] == 0.3 and row["protocol"] == "rcp"
+    assert row["Z"] < row["Z_gz0"] == pytest.approx(12)
+    assert row["Z_minus_Z_gz0"] == pytest.approx(row["Z"] - 12)
+    assert det["gz"].gz.shape == (601,)
+    assert det["voronoi"].volumes.shape == (q.n,)
+
+
+def test_bad_input_and_small_systems(rng):
+    p = Packing([[0.5, 0.5, 0.5], [0.5, 0.5, 0.5], [2, 2, 2], [1, 2, 3], [3, 1, 2]], 0.1, 5.0)
+    with pytest.raises(ValueError, match="coincide"):
+        analyze(p, progress=False)
+    few = Packing(rng.uniform(0, 5, (3, 3)), 0.1, 5.0)
+    row = analyze(few, progress=False)
+    assert row["N"] == 3 and row["vvor_mean"] == pytest.approx(125 / 3)
+    tight = Packing(rng.uniform(0, 2, (4, 3)), 0.3, 2.0)
+    with pytest.raises(ValueError, match="dr_max"):
+        analyze(tight, progress=False)
+    row = analyze(tight, progress=False, dr_max=0.3)
+    assert math.isfinite(row["vvor_mean"])
+    with pytest.raises(ValueError, match="dr"):
+        analyze(fcc(4), dr=0.5, dr_max=0.4, progress=False)
+    with pytest.raises(TypeError, match="packing"):
+        analyze(42)
+
+
+def test_format_table():
+    row = analyze(fcc(4), progress=False)
+    text = format_table([row, row])
+    lines = text.splitlines()
+    assert len(lines) == 4 and lines[0].split()[0] == "file"
+    assert "X_estimate" in lines[0]
+
+
+def test_progress_lines(capsys):
+    analyze(fcc(4), progress=True)
+    # fast analyses stay quiet (lines only every ~2 s); progress=False is always quiet
+    analyze(fcc(4), progress=False)
+    assert capsys.readouterr().err == ""

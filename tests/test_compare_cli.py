@@ -1,0 +1,50 @@
+"""compare.cli through the ``coordinon`` entry point (analyze, report, render)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+
+from hardpack import Packing
+from hardpack.cli import main
+
+
+def fcc_file(tmp_path, n_cells=4):
+    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
+    pos = (g[:, None, :] + base[None]).reshape(-1, 3)
+    path = tmp_path / "fcc.h5"
+    Packing(pos, 1 / (2 * math.sqrt(2)), n_cells).write(path)
+    return path
+
+
+def test_analyze_json_and_table(tmp_path, capsys):
+    path = fcc_file(tmp_path)
+    assert main(["analyze", str(path), "--json", "--quiet"]) == 0
+    row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert row["N"] == 256 and abs(row["Z"] - 12) < 1e-12
+    assert main(["analyze", str(path), str(path), "--quiet"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("file") and len(out) == 4
+
+
+def test_errors_exit_2(tmp_path, capsys):
+    assert main(["analyze", str(tmp_path / "missing.h5"), "--quiet"]) == 2
+    assert main(["analyze", str(fcc_file(tmp_path)), "--contact-tol", "-2", "--quiet"]) == 2
+    assert "contact_tol" in capsys.readouterr().err
+    assert main(["render", str(fcc_file(tmp_path)), "-o", str(tmp_path / "x.png"), "--forces"]) == 2
+
+
+def test_render_and_report(tmp_path, capsys):
+    path = fcc_file(tmp_path)
+    assert main(["render", str(path), "-o", str(tmp_path / "s.png"), "--size", "64x48", "--color", "radius"]) == 0
+    assert (tmp_path / "s.png").stat().st_size > 0
+    assert main(["report", str(path), "-o", str(tmp_path / "rep"), "--no-snapshots", "--quiet"]) == 0
+    assert (tmp_path / "rep" / "index.html").exists()
+
+
+def test_module_entry_point():
+    res = subprocess.run([sys.executable, "-m", "compare", "analyze", "--help"], capture_output=True, text=True)
+    assert res.returncode == 0 and "Δr" in res.stdout

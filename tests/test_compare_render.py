@@ -1,0 +1,69 @@
+"""compare.render: off-screen images — sizes, non-empty content, colour ranges (never pixels)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hardpack import Packing, near_pairs
+from compare import render as rmod
+
+
+def fcc(n_cells=4, a=1.0):
+    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
+    pos = ((g[:, None, :] + base[None]) * a).reshape(-1, 3)
+    return Packing(pos, a / (2.0 * math.sqrt(2.0)), n_cells * a)
+
+
+@pytest.fixture(scope="module")
+def relaxed():
+    p = fcc(4)
+    rng = np.random.default_rng(7)
+    i, j, gap, rij = near_pairs(p.positions, p.radii, p.box, 1e-9)
+    mag = rng.exponential(1.0, i.size)
+    mag[::5] = 0.0                                   # zero-force contacts
+    fn = rij / np.linalg.norm(rij, axis=1)[:, None] * mag[:, None]
+    return Packing(p.positions, p.radii, p.box, contacts={"i": i, "j": j, "fn": fn})
+
+
+def non_background(img):
+    return np.mean(np.any(img < 250, axis=2))
+
+
+def test_sphere_image(tmp_path):
+    import matplotlib.image
+
+    img = rmod.render(fcc(4), tmp_path / "a.png", window_size=(240, 160), color="radius")
+    assert img.shape == (160, 240, 3) and img.dtype == np.uint8
+    assert 0.05 < non_background(img) < 0.95
+    back = matplotlib.image.imread(tmp_path / "a.png")
+    assert back.shape[:2] == (160, 240)
+
+
+def test_force_chains_and_colour_range(relaxed):
+    # spheres coloured by Z_i: with a varied force network several colours of the map appear
+    img = rmod.render(relaxed, window_size=(200, 200), color="Z", forces=True, show_scalar_bar=False)
+    assert img.shape == (200, 200, 3)
+    fg = img[np.any(img < 250, axis=2)].astype(int)
+    assert fg.shape[0] > 400
+    assert np.ptp(fg, axis=0).max() > 60               # more than one colour
+    # reddish force tubes are present (firebrick = (178, 34, 34))
+    red = (fg[:, 0] > 120) & (fg[:, 1] < 80) & (fg[:, 2] < 80)
+    assert red.sum() > 20
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="color"):
+        rmod.render(fcc(4), color="pressure")
+    with pytest.raises(ValueError, match="contact table"):
+        rmod.render(fcc(4), forces=True)
+    with pytest.raises(ValueError, match="window_size"):
+        rmod.render(fcc(4), window_size=(4, 4))
+
+
+def test_missing_library_message(monkeypatch):
+    monkeypatch.setattr(rmod, "_PROBED", [])
+    monkeypatch.setattr(rmod, "_PROBE", "raise SystemExit('no EGL display')")
+    with pytest.raises(rmod.RenderError, match="libEGL.so.1.*libOSMesa"):
+        rmod.check_rendering()

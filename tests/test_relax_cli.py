@@ -1,0 +1,48 @@
+"""`coordinon relax` and `python -m relax`: arguments, output names, exit status."""
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hardpack import read
+from relax.cli import output_name, parse_mu_list
+from relax.scene import Scene
+
+ROOT = Path(__file__).resolve().parents[1]
+LS = ROOT / "data_small" / "ls_n1000_s1.h5"
+
+
+def test_mu_list():
+    assert parse_mu_list("0,0.001, 1") == [0.0, 0.001, 1.0]
+    for bad in ("-1", "x", "inf"):
+        with pytest.raises(argparse.ArgumentTypeError, match="--mu"):
+            parse_mu_list(bad)
+
+
+def test_output_name_pattern():
+    s = Scene.from_toml(ROOT / "scenes" / "rcp-line.toml")
+    assert output_name(s, 0.001, "d") == Path("d/rcp-line_mu0.001.h5")
+    assert output_name(s, 10.0) == Path("rcp-line_mu10.h5")
+
+
+@pytest.mark.skipif(not LS.is_file(), reason="needs data_small/ls_n1000_s1.h5")
+def test_series_and_exit_status(tmp_path):
+    exe = Path(sys.executable).parent / "coordinon"
+    r = subprocess.run([str(exe), "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "0.5", "--input", str(LS),
+                        "-o", str(tmp_path / "a.h5"), "--max-steps", "50", "-q"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 3, r.stderr            # not converged in 50 steps: says so
+    assert "did NOT reach static equilibrium" in r.stderr
+    assert read(tmp_path / "a.h5").info["converged"] is False
+    r = subprocess.run([sys.executable, "-m", "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "0.5,2",
+                        "--outdir", str(tmp_path), "-q"], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    for mu in ("0.5", "2"):
+        p = read(tmp_path / f"rcp-line_mu{mu}.h5")
+        assert p.info["converged"] and p.contacts_attrs["mu"] == float(mu)
+    r = subprocess.run([sys.executable, "-m", "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "-1"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "--mu" in r.stderr

@@ -1,0 +1,135 @@
+"""relax.run: the output contract, the RCP and RLP lines, hard cases and bad input."""
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import relax
+from hardpack import read
+from hardpack.packing import Packing
+from relax.protocols import random_dilute
+
+ROOT = Path(__file__).resolve().parents[1]
+RCP = ROOT / "scenes" / "rcp-line.toml"
+RLP = ROOT / "scenes" / "rlp-line.toml"
+
+
+@pytest.fixture(scope="session")
+def jammed_1000():
+    """The shipped LS packing data_small/ls_n1000_s1.h5 (N = 1000, φ ≈ 0.641, geometric z ≈ 6).
+
+    If it is missing (a checkout without data), the same packing is made with
+    ``hardpack.generate(n=1000, seed=1)``.
+    """
+    shipped = ROOT / "data_small" / "ls_n1000_s1.h5"
+    if shipped.is_file():
+        return read(shipped)
+    import hardpack
+    return hardpack.generate(n=1000, seed=1, progress=False)
+
+
+def test_output_contract(jammed_1000):
+    out = relax.run(RCP, jammed_1000, mu=0.5, progress=False)
+    c = out.contacts
+    m = c["i"].shape[0]
+    assert c["i"].dtype == np.int64 and c["j"].dtype == np.int64
+    assert c["shift"].shape == (m, 3) and c["shift"].dtype == np.int32
+    assert c["fn"].shape == (m, 3) and c["ft"].shape == (m, 3) and c["sliding"].dtype == bool
+    assert np.all(c["overlap"] > 0)
+    assert out.contacts_attrs["mu"] == 0.5 and out.contacts_attrs["force_unit"] == "N"
+    for key in ("rattler", "force_residual", "torque_residual", "z_mech"):
+        assert out.particle_data[key].shape[0] == out.n
+    info = out.info
+    for key in ("stage", "scene", "protocol", "mu", "Z", "n_rattlers", "rattler_rule", "pressure", "stress",
+                "converged", "steps", "wall_time_s", "ke_per_grain", "max_unbalanced_force_ratio",
+                "length_scale_m"):
+        assert key in info, key
+    assert info["stage"] == "relax" and info["protocol"] == "rcp" and info["converged"]
+    assert info["stress"].shape == (3, 3)
+    # contact geometry agrees with the positions: |x_j + shift L - x_i| = R_i + R_j - overlap
+    rij = out.positions[c["j"]] + c["shift"] * out.box - out.positions[c["i"]]
+    assert_allclose(np.linalg.norm(rij, axis=1), out.radii[c["i"]] + out.radii[c["j"]] - c["overlap"],
+                    rtol=1e-12)
+    # normal forces point from i to j, tangential forces are perpendicular and obey Coulomb
+    nhat = rij / np.linalg.norm(rij, axis=1)[:, None]
+    fn = np.linalg.norm(c["fn"], axis=1)
+    assert_allclose(np.einsum("ij,ij->i", c["fn"], nhat), fn, rtol=1e-9)
+    assert np.all(np.abs(np.einsum("ij,ij->i", c["ft"], nhat)) <= 1e-9 * fn)
+    assert np.all(np.linalg.norm(c["ft"], axis=1) <= 0.5 * fn * (1 + 1e-9))
+    # the pressure reached the target; stress is symmetric to the force-balance tolerance
+    assert abs(info["pressure"] - 1e4) / 1e4 < 0.011
+    assert_allclose(info["stress"], info["stress"].T, atol=0.02 * info["pressure"])
+    # equilibrium: residual forces small against the mean contact force
+    assert np.max(np.linalg.norm(out.particle_data["force_residual"], axis=1)) < 1e-3 * fn.mean()
+    # z_mech counts force-carrying contacts; Z excludes rattlers
+    assert out.particle_data["z_mech"].sum() == 2 * m
+    assert info["length_scale_m"] == pytest.approx(50e-6 / jammed_1000.radii.mean())
+
+
+def test_rcp_line_small(jammed_1000):
+    """RCP line: μ = 0 gives Z = 6.0 ± 0.15, μ = 1 gives Z ≤ 4.7, φ changes by < 0.01."""
+    r0 = relax.run(RCP, jammed_1000, mu=0.0, progress=False)
+    r1 = relax.run(RCP, jammed_1000, mu=1.0, progress=False)
+    assert r0.info["converged"] and r1.info["converged"]
+    assert abs(r0.info["Z"] - 6.0) <= 0.15
+    assert r1.info["Z"] <= 4.7
+    assert abs(r0.packing_fraction - r1.packing_fraction) < 0.01
+    assert r0.info["rattler_min_contacts"] == 4 and r1.info["rattler_min_contacts"] == 2
+
+
+def test_rlp_small_high_friction():
+    """RLP line at μ = 1 (N = 300, faster compression for the default suite): φ ≤ 0.60, Z ≤ 4.7."""
+    sc = relax.Scene.from_toml(RLP).with_params(input__n=300, effects__pressure__max_inertial_number=3e-3)
+    sc = dataclasses.replace(sc, n=300)
+    r = relax.run(sc, None, mu=1.0, progress=False)
+    assert r.n == 300 and r.info["converged"]
+    assert r.packing_fraction <= 0.60
+    assert r.info["Z"] <= 4.7
+
+
+def test_nan_input_rejected_before_work(jammed_1000):
+    p = jammed_1000.copy()
+    p.positions[7, 1] = np.nan
+    with pytest.raises(ValueError, match="positions.*NaN"):
+        relax.run(RCP, p, mu=0.1, progress=False)
+    with pytest.raises(ValueError, match="mu"):
+        relax.run(RCP, jammed_1000, mu=-1.0, progress=False)
+
+
+def test_hard_cases_stay_finite(jammed_1000, rng):
+    """μ = 1e6, overlaps from 1e-7 to 5 % of a diameter, a grain with no contacts: no NaN, no blow-up."""
+    p = jammed_1000
+    # inflate grains by log-uniform factors 1e-7 .. 5 %: overlaps from ~1e-7 to > 5 % of a diameter;
+    # shrink grain 0 so that it has no contact at all
+    radii = p.radii * (1.0 + 10.0 ** rng.uniform(-7, math.log10(0.05), p.n))
+    radii[0] *= 0.3
+    squeezed = Packing(p.positions, radii, p.box)
+    from hardpack.neighbors import near_pairs
+    i, j, gap, _ = near_pairs(squeezed.positions, squeezed.radii, squeezed.box, 0.0)
+    assert gap.min() < -0.04 and np.any((gap < 0) & (gap > -1e-6))
+    # initial Hertz energy, J: Σ (8/15) E* √R* δ^{5/2} with lengths in metres
+    ell = 50e-6 / squeezed.radii.mean()
+    sig = squeezed.radii[i] + squeezed.radii[j]
+    rstar = squeezed.radii[i] * squeezed.radii[j] / sig * ell
+    u0 = np.sum(8 / 15 * (29e9 / 0.8) * np.sqrt(rstar) * (-gap * sig * ell) ** 2.5)
+    sc = relax.Scene.from_toml(RCP).with_params(protocol__unjam_dphi=0.0, stop__max_steps=20000)
+    out = relax.run(sc, squeezed, mu=1e6, progress=False)
+    assert np.all(np.isfinite(out.positions)) and np.all(np.isfinite(out.contacts["fn"]))
+    # no energy blow-up: the kinetic energy left is a small part of the elastic energy released
+    assert out.info["ke_per_grain"] * out.n < 0.01 * u0
+    assert out.particle_data["z_mech"][0] == 0 and out.particle_data["rattler"][0]
+    assert not np.any(out.contacts["sliding"])  # μ = 1e6: nothing slides
+    # overlaps relax toward the target pressure instead of growing
+    assert out.contacts["overlap"].max() < 0.05
+
+
+def test_random_start_is_the_scene_default():
+    sc = relax.Scene.from_toml(RLP)
+    p = relax.protocols.starting_packing(sc) if hasattr(relax, "protocols") else None
+    from relax.protocols import starting_packing
+    p = starting_packing(sc)
+    assert p.n == 1000 and abs(p.packing_fraction - 0.30) < 1e-12

@@ -1,0 +1,205 @@
+"""The sweep file: validation errors name key, allowed values and line; runs expand with stable ids."""
+
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from compare.sweepfile import (DEFAULT_MU_INF, SweepFileError, expand_runs, load_sweep, mu_label, parse_sweep,
+                               resolve_runner)
+
+ROOT = Path(__file__).resolve().parents[1]
+CHEAP = "compare.sweepfile:mu_label"  # any importable callable stands in for a runner while parsing
+
+
+def minimal(extra: str = "", runner: str = CHEAP) -> str:
+    return f"""
+[sweep]
+name = "t"
+n = [100, 200]
+seeds = [1, 2]
+mu = [0, 0.1, "inf"]
+runner = "{runner}"
+{extra}
+"""
+
+
+def test_minimal_file_and_defaults():
+    cfg = parse_sweep(minimal())
+    assert cfg.n == (100, 200) and cfg.seeds == (1, 2)
+    assert cfg.mu[:2] == (0.0, 0.1) and math.isinf(cfg.mu[2])
+    assert cfg.mu_inf == DEFAULT_MU_INF and cfg.mu_value(math.inf) == DEFAULT_MU_INF
+    assert cfg.protocols == ("rcp", "rlp")
+    assert cfg.output == Path("runs") / "t"
+    assert cfg.dask == {"workers": 2, "threads_per_worker": 1, "retries": 1, "allowed_failures": 3,
+                        "scheduler": "", "memory_limit": "auto"}
+    assert cfg.analysis and cfg.report and not cfg.allow_unconverged
+    assert cfg.to_dict()["mu"] == [0.0, 0.1, "inf"]
+
+
+def test_scalar_n_and_seed_accepted():
+    cfg = parse_sweep(minimal().replace("n = [100, 200]", "n = 300").replace("seeds = [1, 2]", "seeds = 7"))
+    assert cfg.n == (300,) and cfg.seeds == (7,)
+
+
+def _raises(text, *patterns):
+    with pytest.raises(SweepFileError) as info:
+        parse_sweep(text, "x.toml")
+    msg = str(info.value)
+    for p in patterns:
+        assert re.search(p, msg), f"{p!r} not in {msg!r}"
+    return msg
+
+
+def test_unknown_key_names_line_and_allowed_keys():
+    text = minimal("mus = [1]")
+    line = text.splitlines().index("mus = [1]") + 1
+    _raises(text, rf"x\.toml, line {line}", r"\[sweep\] mus", "unknown key", "allowed keys: .*'mu'")
+
+
+def test_unknown_table():
+    text = minimal("[relaxx]\nrcp_scene = 'a'")
+    line = text.splitlines().index("[relaxx]") + 1
+    _raises(text, rf"line {line}", r"\[relaxx\]", "unknown table", "allowed tables")
+
+
+def test_wrong_types_name_key_expected_and_line():
+    text = minimal().replace("n = [100, 200]", 'n = ["100"]')
+    line = text.splitlines().index('n = ["100"]') + 1
+    _raises(text, rf"line {line}", r"\[sweep\] n", "expected integer >= 2", "'100'")
+    _raises(minimal("[dask]\nworkers = 0"), r"\[dask\] workers", "expected integer >= 1", "got 0")
+    _raises(minimal("[dask]\nretries = 1.5"), r"\[dask\] retries")
+    _raises(minimal("[analysis]\nreport = 'yes'"), r"\[analysis\] report", "boolean")
+    _raises(minimal("mu_inf = -1"), r"\[sweep\] mu_inf", "finite number > 0")
+    _raises(minimal("[dask]\nscheduler = 'host:8786'"), r"\[dask\] scheduler", "tcp://host:8786")
+
+
+def test_mu_values_checked():
+    _raises(minimal().replace('mu = [0, 0.1, "inf"]', "mu = [0, -0.1]"), r"\[sweep\] mu", ">= 0", "-0.1")
+    _raises(minimal().replace('mu = [0, 0.1, "inf"]', 'mu = [0, "huge"]'), r"\[sweep\] mu", '"inf"', "huge")
+    _raises(minimal().replace('mu = [0, 0.1, "inf"]', "mu = [0.1, 0.1000000001]"), "appear twice")
+    _raises(minimal().replace('mu = [0, 0.1, "inf"]', "mu = []"), "must not be empty")
+    _raises(minimal().replace("n = [100, 200]", "n = [1]"), r"\[sweep\] n", "got 1")
+    _raises(minimal().replace("seeds = [1, 2]", "seeds = [1, 1]"), "duplicate")
+
+
+def test_protocols_and_required_keys():
+    _raises(minimal("protocols = ['rcp', 'jammed']"), r"\[sweep\] protocols", r"\['rcp', 'rlp'\]", "jammed")
+    _raises("[sweep]\nn = 10\nseeds = 1\n", r"\[sweep\] mu", "required key is missing")
+    _raises("[sweep\nn=1", "not valid TOML")
+
+
+def test_runner_must_import():
+    _raises(minimal(runner="no_such_module_xyz:run"), r"\[sweep\] runner", "cannot import", "no_such_module_xyz")
+    _raises(minimal(runner="compare.sweepfile:no_such_function"), r"\[sweep\] runner", "no function")
+    _raises(minimal(runner="just_a_name"), r"\[sweep\] runner", "package.module:function")
+    assert resolve_runner(CHEAP) is mu_label
+
+
+def test_default_runner_needs_existing_scenes(tmp_path):
+    text = minimal(runner="compare.sweep:pipeline_runner")
+    _raises(text, r"\[relax\] rcp_scene", "no scene is given", "scenes/rcp-line.toml")
+    (tmp_path / "rcp.toml").write_text("# scene\n")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(text + "\n[relax]\nrcp_scene = 'rcp.toml'\nrlp_scene = 'missing.toml'\n")
+    with pytest.raises(SweepFileError, match=r"\[relax\] rlp_scene: scene file .*missing.toml.* does not exist"):
+        load_sweep(sweep)
+    cfg = load_sweep(sweep, check_targets=False)
+    assert cfg.rcp_scene == (tmp_path / "rcp.toml").resolve()  # relative to the sweep file
+
+
+def test_generator_keywords_checked_against_hardpack_generate(tmp_path):
+    pytest.importorskip("hardpack.generator")
+    scene = ROOT / "scenes" / "rcp-line.toml"
+    text = minimal(f"protocols = ['rcp']\n[relax]\nrcp_scene = '{scene}'\n[generator]\ngrowth_rte = 0.1",
+                   runner="compare.sweep:pipeline_runner")
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(SweepFileError, match=r"\[generator\] growth_rte.*not an argument of hardpack.generator.generate"):
+        load_sweep(path)
+    path.write_text(text.replace("growth_rte = 0.1", "seed = 3"))
+    with pytest.raises(SweepFileError, match="the sweep sets it per run"):
+        load_sweep(path)
+
+
+def test_scenes_are_read_with_relax(tmp_path):
+    pytest.importorskip("relax")
+    rcp, rlp = ROOT / "scenes" / "rcp-line.toml", ROOT / "scenes" / "rlp-line.toml"
+    path = tmp_path / "s.toml"
+    base = minimal("[relax]\nrcp_scene = '{}'\nrlp_scene = '{}'", runner="compare.sweep:pipeline_runner")
+    path.write_text(base.format(rcp, rlp))
+    assert load_sweep(path).rlp_scene == rlp
+    path.write_text(base.format(rlp, rlp))  # the RLP scene given as the RCP one
+    with pytest.raises(SweepFileError, match=r"\[relax\] rcp_scene: scene .* has protocol 'rlp', expected 'rcp'"):
+        load_sweep(path)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(rlp.read_text().replace("[scene]", "[scene]\ncolour = 1"))
+    path.write_text(base.format(rcp, bad))
+    with pytest.raises(SweepFileError, match=r"\[relax\] rlp_scene: the scene is invalid: .*colour"):
+        load_sweep(path)
+
+
+def test_missing_file():
+    with pytest.raises(FileNotFoundError, match="no such sweep file"):
+        load_sweep("/nonexistent/sweep.toml")
+
+
+def test_mu_label():
+    assert [mu_label(m) for m in (0.0, 1e-3, 0.01, 0.3, 1.0, 10.0, math.inf)] == \
+        ["0", "0.001", "0.01", "0.3", "1", "10", "inf"]
+
+
+def test_expand_runs_ids_dependencies_and_counts():
+    cfg = parse_sweep(minimal())
+    runs = expand_runs(cfg)
+    n_ls = len(cfg.n) * len(cfg.seeds)
+    assert len(runs) == n_ls + len(cfg.n) * len(cfg.seeds) * 2 * len(cfg.mu)
+    ids = [r.id for r in runs]
+    assert len(set(ids)) == len(ids)
+    assert ids[:n_ls] == ["ls_n100_s1", "ls_n100_s2", "ls_n200_s1", "ls_n200_s2"]
+    byid = {r.id: r for r in runs}
+    rcp = byid["rcp_n200_s2_mu0.1"]
+    assert rcp.depends == ("ls_n200_s2",) and rcp.mu == 0.1 and rcp.mu_value == 0.1 and rcp.n == 200
+    inf = byid["rlp_n100_s1_muinf"]
+    assert inf.depends == () and math.isinf(inf.mu) and inf.mu_value == DEFAULT_MU_INF
+    # every dependency comes before its dependent
+    pos = {rid: k for k, rid in enumerate(ids)}
+    assert all(pos[d] < pos[r.id] for r in runs for d in r.depends)
+    # stable: a second expansion gives the same ids and keys
+    assert [(r.id, r.key) for r in expand_runs(parse_sweep(minimal()))] == [(r.id, r.key) for r in runs]
+
+
+def test_rlp_only_has_no_ls_runs():
+    runs = expand_runs(parse_sweep(minimal("protocols = ['rlp']")))
+    assert all(r.kind == "rlp" for r in runs) and len(runs) == 2 * 2 * 3
+
+
+def test_keys_follow_settings(tmp_path):
+    base = {r.id: r.key for r in expand_runs(parse_sweep(minimal()))}
+    gen = {r.id: r.key for r in expand_runs(parse_sweep(minimal("[generator]\ngrowth_rate = 0.5")))}
+    # generator settings change the LS runs and the RCP runs built on them, not RLP
+    assert gen["ls_n100_s1"] != base["ls_n100_s1"]
+    assert gen["rcp_n100_s1_mu0"] != base["rcp_n100_s1_mu0"]
+    assert gen["rlp_n100_s1_mu0"] == base["rlp_n100_s1_mu0"]
+    # a scene file's content is part of the key
+    scene = tmp_path / "rlp.toml"
+    scene.write_text("a = 1\n")
+    path = tmp_path / "s.toml"
+    path.write_text(minimal("[relax]\nrlp_scene = 'rlp.toml'"))
+    k1 = {r.id: r.key for r in expand_runs(load_sweep(path))}
+    scene.write_text("a = 2\n")
+    k2 = {r.id: r.key for r in expand_runs(load_sweep(path))}
+    assert k1["rlp_n100_s1_mu0"] != k2["rlp_n100_s1_mu0"] and k1["rcp_n100_s1_mu0"] == k2["rcp_n100_s1_mu0"]
+
+
+@pytest.mark.parametrize("name", ["paper.toml", "smoke.toml"])
+def test_shipped_sweep_files_parse(name):
+    path = ROOT / "sweeps" / name
+    if not path.exists():
+        pytest.skip(f"{path} not written yet")
+    cfg = load_sweep(path, check_targets=False)
+    assert set(cfg.protocols) == {"rcp", "rlp"}
+    if name == "paper.toml":
+        assert cfg.n == (2000,)
+        assert cfg.mu[:-1] == (0.0, 1e-3, 1e-2, 0.1, 0.3, 1.0, 10.0) and math.isinf(cfg.mu[-1])
