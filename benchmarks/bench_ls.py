@@ -9,7 +9,8 @@ Measures, on one core:
 5. with --accuracy: final φ and Z − 6 (non-rattlers, gap < 1e3/p) versus growth rate and
    stop pressure, N = 1000 (the docs/generator.md table).
 
-Prints a table and writes JSON to benchmarks/results/ls.json.  The default invocation takes
+Rates are per CPU second of this process (``time.process_time``), so that a shared machine does
+not hide the code's own speed; wall times are recorded too.  Prints a table and writes JSON to benchmarks/results/ls.json.  The default invocation takes
 about 10 minutes on an idle core; --quick skips N = 10^4 jams; --big adds the long cases.
 
     .venv/bin/python benchmarks/bench_ls.py [--quick] [--big] [--accuracy] [--no-spheropack]
@@ -41,10 +42,11 @@ def fluid_rate(n=10_000, phi=0.50, collisions=5_000_000, seed=1):
     G.run(st, growth_rate=0.1, target_phi=phi)
     G.run(st, growth_rate=0.0, max_collisions=st.collisions + 20 * n)          # equilibrate
     c0 = st.collisions
-    t0 = time.perf_counter()
+    t0, c_0 = time.perf_counter(), time.process_time()
     G.run(st, growth_rate=0.0, max_collisions=c0 + collisions)
-    dt = time.perf_counter() - t0
-    return dict(N=n, phi=phi, collisions=st.collisions - c0, wall_s=dt, coll_per_s=(st.collisions - c0) / dt)
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c_0
+    return dict(N=n, phi=phi, collisions=st.collisions - c0, wall_s=dt, cpu_s=cpu,
+                coll_per_s=(st.collisions - c0) / cpu, coll_per_wall_s=(st.collisions - c0) / dt)
 
 
 def z_minus_6(pk, p):
@@ -56,12 +58,12 @@ def z_minus_6(pk, p):
 
 
 def jam(n, gamma, seed=1, final=None):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     pk = G.generate(n, seed=seed, growth_rate=gamma, final_growth_rate=final, progress=False)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     dz, nr = z_minus_6(pk, pk.info["reduced_pressure"])
     return dict(code="hardpack", N=n, growth_rate=gamma, final_growth_rate=final, wall_s=dt,
-                collisions=pk.info["collisions"], coll_per_s=pk.info["collisions"] / dt, phi=pk.phi,
+                cpu_s=cpu, collisions=pk.info["collisions"], coll_per_s=pk.info["collisions"] / cpu, phi=pk.phi,
                 p=pk.info["reduced_pressure"], stop=pk.info["stop_reason"], Z_minus_6=dz, rattlers=nr,
                 max_overlap=pk.info["max_overlap"])
 
@@ -69,14 +71,14 @@ def jam(n, gamma, seed=1, final=None):
 def jam_spheropack(n, gamma, seed=1):
     import spheropack
     from spheropack import stop
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = spheropack.pack(n, density="max", growth_rate=gamma, stop=[stop.Pressure(1e12)], seed=seed)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     L = np.asarray(r.container.lengths, float)
     pk = hardpack.Packing(np.mod(r.positions, L), r.radii, L)
     dz, nr = z_minus_6(pk, max(r.reduced_pressure, 1.0))
-    return dict(code=f"spheropack {spheropack.__version__}", N=n, growth_rate=gamma, wall_s=dt,
-                collisions=int(r.n_collisions), coll_per_s=r.n_collisions / dt, phi=float(r.density),
+    return dict(code=f"spheropack {spheropack.__version__}", N=n, growth_rate=gamma, wall_s=dt, cpu_s=cpu,
+                collisions=int(r.n_collisions), coll_per_s=r.n_collisions / cpu, phi=float(r.density),
                 p=float(r.reduced_pressure), stop=r.status, Z_minus_6=dz, rattlers=nr)
 
 
@@ -101,16 +103,16 @@ def accuracy_table(n=1000, seed=1):
     rows = []
     for gamma, final in [(0.1, None), (0.02, None), (0.002, None), (0.02, 0.002)]:
         st = G.init(n, seed=seed)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for sp in (1e6, 1e9, 1e12):
             G.run(st, growth_rate=gamma, stop_pressure=sp, final_growth_rate=final)
             pk = G.to_packing(st)
             dz, nr = z_minus_6(pk, st.reduced_pressure)
             rows.append(dict(N=n, growth_rate=gamma, final_growth_rate=final, stop_pressure=sp,
                              phi=pk.phi, p=st.reduced_pressure, Z_minus_6=dz, rattlers=nr,
-                             collisions=st.collisions, wall_s=time.perf_counter() - t0))
+                             collisions=st.collisions, cpu_s=time.process_time() - t0))
             print(f"  accuracy: γ={gamma} final={final} p≥{sp:.0e}: φ={pk.phi:.5f} Z−6={dz:+.3f} "
-                  f"coll={st.collisions:.3e} wall={rows[-1]['wall_s']:.1f}s", flush=True)
+                  f"coll={st.collisions:.3e} cpu={rows[-1]['cpu_s']:.1f}s", flush=True)
     return rows
 
 
@@ -129,7 +131,7 @@ def main(argv=None):
     G.generate(50, seed=1, progress=False)  # compile (cached) outside the timings
     print("fluid φ=0.50, N=10^4 ...", flush=True)
     res["fluid"] = fluid_rate()
-    print(f"  {res['fluid']['coll_per_s']:.3e} collisions/s", flush=True)
+    print(f"  {res['fluid']['coll_per_s']:.3e} collisions per CPU second", flush=True)
     cases = [(1000, 0.1), (1000, 0.01), (1000, 0.001)]
     if not args.quick:
         cases += [(10_000, 0.1), (10_000, 0.01)]
@@ -140,7 +142,7 @@ def main(argv=None):
     for n, g in cases:
         r = jam(n, g)
         res["jams"].append(r)
-        print(f"  hardpack N={n} γ={g}: {r['wall_s']:.1f}s coll={r['collisions']:.3e} φ={r['phi']:.5f} "
+        print(f"  hardpack N={n} γ={g}: cpu {r['cpu_s']:.1f}s wall {r['wall_s']:.1f}s coll={r['collisions']:.3e} φ={r['phi']:.5f} "
               f"p={r['p']:.2e} Z−6={r['Z_minus_6']:+.3f}", flush=True)
     if not args.no_spheropack:
         try:
@@ -151,7 +153,7 @@ def main(argv=None):
             for n, g in sp_cases:
                 r = jam_spheropack(n, g)
                 res["jams"].append(r)
-                print(f"  {r['code']} N={n} γ={g}: {r['wall_s']:.1f}s coll={r['collisions']:.3e} "
+                print(f"  {r['code']} N={n} γ={g}: cpu {r['cpu_s']:.1f}s wall {r['wall_s']:.1f}s coll={r['collisions']:.3e} "
                       f"φ={r['phi']:.5f} p={r['p']:.2e} Z−6={r['Z_minus_6']:+.3f}", flush=True)
         except ImportError as exc:
             res["notes"].append(f"spheropack not importable: {exc}")
@@ -160,11 +162,12 @@ def main(argv=None):
     if args.accuracy:
         res["accuracy"] = accuracy_table()
     print()
-    print(f"fluid φ=0.50 N=10^4: {res['fluid']['coll_per_s']:.3e} collisions/s (one core)")
-    print(f"{'code':18s} {'N':>7s} {'γ':>7s} {'wall s':>8s} {'collisions':>11s} {'coll/s':>9s} "
+    print(f"fluid φ=0.50 N=10^4: {res['fluid']['coll_per_s']:.3e} collisions per CPU second "
+          f"({res['fluid']['coll_per_wall_s']:.3e} per wall second; load average {os.getloadavg()[0]:.1f})")
+    print(f"{'code':18s} {'N':>7s} {'γ':>7s} {'cpu s':>8s} {'collisions':>11s} {'coll/s':>9s} "
           f"{'φ':>8s} {'p':>9s} {'Z−6':>7s}")
     for r in res["jams"]:
-        print(f"{r['code']:18s} {r['N']:7d} {r['growth_rate']:7.0e} {r['wall_s']:8.1f} {r['collisions']:11.3e} "
+        print(f"{r['code']:18s} {r['N']:7d} {r['growth_rate']:7.0e} {r['cpu_s']:8.1f} {r['collisions']:11.3e} "
               f"{r['coll_per_s']:9.2e} {r['phi']:8.5f} {r['p']:9.2e} {r['Z_minus_6']:+7.3f}")
     m = res["memory"]
     print(f"peak RSS N=10^5: {m['peak_rss_MiB']:.0f} MiB (interpreter+numba baseline {m['baseline_rss_MiB']:.0f} MiB)")

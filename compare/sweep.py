@@ -270,7 +270,8 @@ def _log_start(topic: str, run_id: str) -> None:
         worker = get_worker()
     except (ImportError, ValueError):  # not on a Dask worker (e.g. called directly)
         return
-    worker.log_event(topic, {"id": run_id, "event": "start", "worker": worker.address, "pid": os.getpid()})
+    worker.log_event(topic, {"id": run_id, "event": "start", "worker": worker.address, "pid": os.getpid(),
+                             "time": time.time()})
 
 
 # ------------------------------------------------------------- bookkeeping
@@ -392,8 +393,14 @@ class _Progress:
               f"ETA {_clock(eta)}", file=self.stream, flush=True)
 
 
-def _eta(rows_by_id, pending_specs, workers: int) -> float | None:
-    """Remaining time: mean wall time of finished runs of each kind × runs left, over the workers."""
+def _eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
+    """Remaining wall time, s.
+
+    Per kind (ls/rcp/rlp) the mean wall time of the runs finished in this
+    invocation; each waiting run costs that mean, each running one the mean less
+    the time it has run already (not below 0); the sum is shared by the workers.
+    ``running`` lists (spec, elapsed seconds) of the running runs.
+    """
     walls: dict[str, list] = {}
     for row in rows_by_id.values():
         if row["status"] in ("done", "unconverged") and not row["resumed"] and row["wall_s"]:
@@ -401,10 +408,13 @@ def _eta(rows_by_id, pending_specs, workers: int) -> float | None:
     if not walls:
         return None
     overall = sum(sum(v) for v in walls.values()) / sum(len(v) for v in walls.values())
-    total = 0.0
-    for spec in pending_specs:
+
+    def mean(spec):
         w = walls.get(spec.kind)
-        total += (sum(w) / len(w)) if w else overall
+        return (sum(w) / len(w)) if w else overall
+
+    total = sum(mean(s) for s in waiting_specs)
+    total += sum(max(mean(s) - elapsed, 0.0) for s, elapsed in running)
     return total / max(workers, 1)
 
 
@@ -637,10 +647,13 @@ def _drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) ->
     try:
         submit_ready()
         while pending or waiting:
+            if not pending:  # cannot happen: a waiting run's dependencies are all submitted or ended
+                raise RuntimeError(f"sweep engine: runs {[x.id for x in waiting]} wait for runs never submitted")
             try:
                 done, rest = wait(pending, timeout=prog.interval, return_when="FIRST_COMPLETED")
+                rest = set(rest)
             except TimeoutError:  # nothing finished within one progress interval
-                done, rest = set(), pending
+                done, rest = set(), set(pending)
             pending.clear()
             pending.update(rest)
             starts = _starts(client, topic)
@@ -667,23 +680,26 @@ def _drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) ->
                 del done, fut  # release the results: a worker that dies later takes none with it
                 submit_ready()
                 write_index(outdir, [rows[x.id] for x in specs])
-            running = 0
+            running: dict = {}   # run id -> (spec, seconds since its latest start)
             try:
                 workers_info = client.scheduler_info().get("workers", {})
                 n_workers = len(workers_info) or n_workers
                 threads = sum(w.get("nthreads", 1) for w in workers_info.values())
+                now = time.time()
                 for f in pending:
-                    sid = by_key[f.key].id
-                    if sid in starts and starts[sid][-1] in workers_info:
-                        running += 1
-                # a run waiting for its retry still has its last start on a live worker
-                running = min(running, threads)
-            except Exception:  # progress must never take the sweep down
+                    s = by_key[f.key]
+                    if s.id in starts and starts[s.id][-1][0] in workers_info:
+                        running[s.id] = (s, now - starts[s.id][-1][1])
+                # a run waiting for its retry still has its last start on a live worker: keep the newest
+                if len(running) > threads:
+                    running = dict(sorted(running.items(), key=lambda kv: kv[1][1])[:threads])
+            except (OSError, TimeoutError):  # a lost scheduler connection must not end the progress loop
                 pass
             n_done = sum(r["status"] in ("done", "unconverged") for r in rows.values())
             reused = sum(1 for r in rows.values() if r["resumed"])
-            left = [by_key[f.key] for f in pending] + list(waiting)
-            prog.status(n_done, reused, running, len(failed_ids), n_workers, _eta(rows, left, n_workers))
+            left = [by_key[f.key] for f in pending if by_key[f.key].id not in running] + list(waiting)
+            prog.status(n_done, reused, len(running), len(failed_ids), n_workers,
+                        _eta(rows, left, list(running.values()), n_workers))
     except BaseException:
         for f in pending:
             f.cancel()
@@ -692,15 +708,15 @@ def _drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) ->
 
 
 def _starts(client, topic) -> dict:
-    """run id -> list of worker addresses, one per start of the run (in order)."""
+    """run id -> list of (worker address, start time), one per start of the run, in order."""
     out: dict[str, list] = {}
     try:
         events = client.get_events(topic)
     except Exception:
         return out
-    for _, msg in events:
+    for stamp, msg in events:
         if isinstance(msg, dict) and msg.get("event") == "start":
-            out.setdefault(msg["id"], []).append(msg.get("worker"))
+            out.setdefault(msg["id"], []).append((msg.get("worker"), float(msg.get("time", stamp))))
     return out
 
 

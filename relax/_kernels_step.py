@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hardpack._numba import JIT
+from hardpack._numba import JIT_FAST
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
 
 # prm indices
@@ -68,7 +68,7 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     FRIC, ROLL, DMODE, BG, LOCAL, SERVO, GRAV = key
     ROT = FRIC or ROLL
 
-    @njit(**JIT)
+    @njit(**JIT_FAST)
     def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
               start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft, rec_ov, rec_slide, rec_on,
               stiff):
@@ -98,21 +98,21 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
         sig_max = 2.0 * rmax
         P = 0.0
         edot = 0.0
+        sq_inv_m = np.sqrt(inv_m)
         for s in range(nsteps + 1):
             # ---------------------------------------------- neighbour list
-            smin = 1e300
-            for d in range(3):
-                r = box[d] / box_ref[d]
-                if r < smin:
-                    smin = r
+            sc0 = box[0] / box_ref[0]
+            sc1 = box[1] / box_ref[1]
+            sc2 = box[2] / box_ref[2]
+            smin = min(sc0, min(sc1, sc2))
             dmax2 = 0.0
             for i in range(n):
-                d2 = 0.0
-                for d in range(3):
-                    dd = x[i, d] - xref[i, d] * (box[d] / box_ref[d])
-                    d2 += dd * dd
-                if d2 > dmax2:
-                    dmax2 = d2
+                d0 = x[i, 0] - xref[i, 0] * sc0
+                d1 = x[i, 1] - xref[i, 1] * sc1
+                d2 = x[i, 2] - xref[i, 2] * sc2
+                dd = d0 * d0 + d1 * d1 + d2 * d2
+                if dd > dmax2:
+                    dmax2 = dd
             if smin * (sig_max + skin) - 2.0 * math.sqrt(dmax2) < sig_max:
                 xw = np.empty_like(x)
                 wrap_into(x, box, periodic, xw)
@@ -153,6 +153,26 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                 xi1 = x[i, 1]
                 xi2 = x[i, 2]
                 Ri = R[i]
+                vi0 = v[i, 0]
+                vi1 = v[i, 1]
+                vi2 = v[i, 2]
+                wi0 = 0.0
+                wi1 = 0.0
+                wi2 = 0.0
+                if ROT:
+                    wi0 = w[i, 0]
+                    wi1 = w[i, 1]
+                    wi2 = w[i, 2]
+                mi_inv = inv_m[i]
+                sqi = sq_inv_m[i]
+                # accumulators for grain i (written once per i)
+                fa0 = 0.0
+                fa1 = 0.0
+                fa2 = 0.0
+                ta0 = 0.0
+                ta1 = 0.0
+                ta2 = 0.0
+                sa = 0.0
                 for k in range(start[i], start[i + 1]):
                     j = nbj[k]
                     dx0 = x[j, 0] + nbs[k, 0] * box[0] - xi0
@@ -163,9 +183,10 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                     sig = Ri + Rj
                     if r2 >= sig * sig:
                         if FRIC:
-                            hist[k, 0] = 0.0
-                            hist[k, 1] = 0.0
-                            hist[k, 2] = 0.0
+                            if hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
+                                hist[k, 0] = 0.0
+                                hist[k, 1] = 0.0
+                                hist[k, 2] = 0.0
                         if rec:
                             rec_on[k] = False
                         continue
@@ -182,13 +203,12 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                     ov = delta / sig
                     if ov > maxov:
                         maxov = ov
-                    mi_inv = inv_m[i]
                     mj_inv = inv_m[j]
                     mstar = 1.0 / (mi_inv + mj_inv)
                     # relative velocity v_i - v_j (+ rotation), normal part
-                    u0 = v[i, 0] - v[j, 0]
-                    u1 = v[i, 1] - v[j, 1]
-                    u2 = v[i, 2] - v[j, 2]
+                    u0 = vi0 - v[j, 0]
+                    u1 = vi1 - v[j, 1]
+                    u2 = vi2 - v[j, 2]
                     eta = 0.0
                     if DMODE == 1:
                         eta = cdamp * mstar
@@ -208,9 +228,9 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                     if FRIC:
                         kt = g8 * sq
                         kk += 3.5 * kt
-                        a0 = Ri * w[i, 0] + Rj * w[j, 0]
-                        a1 = Ri * w[i, 1] + Rj * w[j, 1]
-                        a2 = Ri * w[i, 2] + Rj * w[j, 2]
+                        a0 = Ri * wi0 + Rj * w[j, 0]
+                        a1 = Ri * wi1 + Rj * w[j, 1]
+                        a2 = Ri * wi2 + Rj * w[j, 2]
                         # u += a x n
                         c0 = u0 + a1 * n2 - a2 * n1
                         c1 = u1 + a2 * n0 - a0 * n2
@@ -230,7 +250,8 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                             h2 -= hn * n2
                             hp2 = h0 * h0 + h1 * h1 + h2 * h2
                             if hp2 > 0.0:
-                                sc = math.sqrt(hm2 / hp2)
+                                # rescale to the old length: sqrt(hm2/hp2) = 1 + hn²/(2 hp2) + O(hn⁴)
+                                sc = 1.0 + 0.5 * hn * hn / hp2
                                 h0 *= sc
                                 h1 *= sc
                                 h2 *= sc
@@ -263,9 +284,9 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                         t0 = n1 * ft2 - n2 * ft1
                         t1 = n2 * ft0 - n0 * ft2
                         t2 = n0 * ft1 - n1 * ft0
-                        tq[i, 0] += Ri * t0
-                        tq[i, 1] += Ri * t1
-                        tq[i, 2] += Ri * t2
+                        ta0 += Ri * t0
+                        ta1 += Ri * t1
+                        ta2 += Ri * t2
                         tq[j, 0] += Rj * t0
                         tq[j, 1] += Rj * t1
                         tq[j, 2] += Rj * t2
@@ -274,9 +295,9 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                             rec_ft[k, 1] = -ft1
                             rec_ft[k, 2] = -ft2
                     if ROLL:
-                        q0 = w[i, 0] - w[j, 0]
-                        q1 = w[i, 1] - w[j, 1]
-                        q2 = w[i, 2] - w[j, 2]
+                        q0 = wi0 - w[j, 0]
+                        q1 = wi1 - w[j, 1]
+                        q2 = wi2 - w[j, 2]
                         qn = q0 * n0 + q1 * n1 + q2 * n2
                         q0 -= qn * n0
                         q1 -= qn * n1
@@ -285,20 +306,20 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                         if qm < weps:
                             qm = weps
                         mr = mur * rstar * fn / qm
-                        tq[i, 0] -= mr * q0
-                        tq[i, 1] -= mr * q1
-                        tq[i, 2] -= mr * q2
+                        ta0 -= mr * q0
+                        ta1 -= mr * q1
+                        ta2 -= mr * q2
                         tq[j, 0] += mr * q0
                         tq[j, 1] += mr * q1
                         tq[j, 2] += mr * q2
-                    f[i, 0] += fi0
-                    f[i, 1] += fi1
-                    f[i, 2] += fi2
+                    fa0 += fi0
+                    fa1 += fi1
+                    fa2 += fi2
                     f[j, 0] -= fi0
                     f[j, 1] -= fi1
                     f[j, 2] -= fi2
-                    sqm = math.sqrt(mi_inv * mj_inv)
-                    stiff[i] += kk * (mi_inv + sqm)
+                    sqm = sqi * sq_inv_m[j]
+                    sa += kk * (mi_inv + sqm)
                     stiff[j] += kk * (mj_inv + sqm)
                     vir += fn * r
                     sumfn += fn
@@ -310,6 +331,14 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                         rec_fn[k, 2] = fn * n2
                         rec_ov[k] = delta
                         rec_slide[k] = slide
+                f[i, 0] += fa0
+                f[i, 1] += fa1
+                f[i, 2] += fa2
+                stiff[i] += sa
+                if ROT:
+                    tq[i, 0] += ta0
+                    tq[i, 1] += ta1
+                    tq[i, 2] += ta2
             nwall = 0
             if GRAV:
                 lz = box[2]

@@ -109,7 +109,7 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     phi_input = packing.packing_fraction
     if scene.protocol == "rcp":
         positions, box = unjam(positions, box, packing.radii, float(params["protocol.unjam_dphi"]))
-    engine = Engine(positions, packing.radii, box, scene.effects, params, mat, length_scale, mu)
+    engine = Engine(positions, packing.radii, box, scene.effects, params, mat, length_scale, mu, sort=True)
     shake = float(params.get("protocol.shake", 0.0))
     if shake > 0 and engine.servo and not resume:
         # RCP-line unjamming: random velocities, rms shake * sqrt(P_target / rho) per component
@@ -211,8 +211,9 @@ def _result(scene, packing, engine: Engine, mu, converged, reason, fr, ke, wall,
     vol_m3 = float(np.prod(engine.box)) * length_scale ** 3
     stress = stress_tensor(table["rij"] * length_scale, table["fn"], table["ft"], vol_m3)
     pressure = float(np.trace(stress) / 3.0)
-    force_res = engine.f * engine.force_n
-    torque_res = (engine.tq * engine.force_n * length_scale) if engine.rot else np.zeros((n, 3))
+    back = engine.to_input_order
+    force_res = back(engine.f * engine.force_n)
+    torque_res = back(engine.tq * engine.force_n * length_scale) if engine.rot else np.zeros((n, 3))
     info = {}
     for key, value in packing.info.items():
         info[key if key.startswith("input_") else f"input_{key}"] = value
@@ -235,11 +236,11 @@ def _result(scene, packing, engine: Engine, mu, converged, reason, fr, ke, wall,
         "density_kg_m3": scene.material.density, "grain_radius_m": scene.material.radius,
     })
     contacts = {key: table[key] for key in ("i", "j", "shift", "overlap", "fn", "ft", "sliding")}
-    pos = engine.x.copy()
+    pos = back(engine.x)
     if engine.grav:
         pos[:, 2] = np.clip(pos[:, 2], 0.0, np.nextafter(engine.box[2], 0.0))
-    vel = engine.v * (1.0 / engine.tau_s)
-    return Packing(pos, engine.R, engine.box, velocities=vel, info=info,
+    vel = back(engine.v) * (1.0 / engine.tau_s)
+    return Packing(pos, back(engine.R), engine.box, velocities=vel, info=info,
                    particle_data={"rattler": rattler, "force_residual": force_res, "torque_residual": torque_res,
                                   "z_mech": z_mech},
                    contacts=contacts, contacts_attrs={"mu": float(mu), "force_unit": "N",

@@ -47,6 +47,15 @@ def reference_overlap(effects, params, radii, box, estar_red) -> float:
     return (3.0 * force / (4.0 * estar_red * math.sqrt(rstar))) ** (2.0 / 3.0)
 
 
+def spatial_order(positions, radii, box) -> np.ndarray:
+    """A permutation that sorts grains by cell (cells about one diameter wide, x slowest)."""
+    d = 2.0 * float(np.max(radii))
+    nc = np.maximum(1, (np.asarray(box) / d).astype(np.int64))
+    c = np.clip((np.mod(positions, box) / box * nc).astype(np.int64), 0, nc - 1)
+    key = (c[:, 0] * nc[1] + c[:, 1]) * nc[2] + c[:, 2]
+    return np.argsort(key, kind="stable").astype(np.int64)
+
+
 class Engine:
     """Arrays and kernel of one relaxation.
 
@@ -64,14 +73,21 @@ class Engine:
         Metres per length unit.
     """
 
-    def __init__(self, positions, radii, box, effects, params, material, length_scale_m, mu: float):
+    def __init__(self, positions, radii, box, effects, params, material, length_scale_m, mu: float,
+                 sort: bool = False):
         self.effects = frozenset(effects)
+        n = positions.shape[0]
+        # optional spatial ordering of the grains (cells of one diameter, like LAMMPS' atom sorting):
+        # neighbours sit close in memory, which matters from N ~ 10^4 on.  ``order[k]`` is the
+        # input index of internal grain k; outputs are mapped back with :meth:`to_input_order`.
+        self.order = spatial_order(positions, radii, box) if sort else np.arange(n)
+        positions = np.asarray(positions)[self.order]
+        radii = np.asarray(radii)[self.order]
         self.fric = "friction" in self.effects and mu > 0
         self.roll = "rolling" in self.effects
         self.rot = rotates(self.effects) and (self.fric or self.roll)
         self.grav = "gravity" in self.effects
         self.servo = "pressure" in self.effects
-        n = positions.shape[0]
         self.n = n
         self.material = material
         self.length_scale_m = float(length_scale_m)
@@ -292,9 +308,15 @@ class Engine:
         j = self.nbj[on].astype(np.int64)
         shift = self.nbs[on].astype(np.int32)
         rij = self.x[j] + shift * self.box - self.x[i]
-        return {"i": i, "j": j, "shift": shift, "overlap": self.rec_ov[on].copy(),
+        return {"i": self.order[i], "j": self.order[j], "shift": shift, "overlap": self.rec_ov[on].copy(),
                 "fn": self.rec_fn[on] * self.force_n, "ft": self.rec_ft[on] * self.force_n,
                 "sliding": self.rec_slide[on].copy(), "rij": rij}
+
+    def to_input_order(self, arr: np.ndarray) -> np.ndarray:
+        """Per-grain array (internal order) -> input order."""
+        out = np.empty_like(arr)
+        out[self.order] = arr
+        return out
 
     # --------------------------------------------------------- state i/o
     def state_arrays(self) -> dict:

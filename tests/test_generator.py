@@ -215,3 +215,41 @@ def test_faster_growth_gives_looser_packing():
     fast = G.generate(400, seed=3, growth_rate=1.0, stop_pressure=1e6, progress=False)
     slow = G.generate(400, seed=3, growth_rate=0.01, stop_pressure=1e6, progress=False)
     assert fast.phi < slow.phi - 0.01
+
+
+# ------------------------------------------------------- driver and state
+def test_state_shapes_and_checkpoint_roundtrip_is_exact(tmp_path):
+    st = G.init(300, seed=7, polydispersity=0.1)
+    assert st.positions.shape == (300, 3) and st.velocities.shape == (300, 3)
+    assert st.diameters.shape == (300,) and st.box.shape == (3,)
+    assert st.diameters.mean() == pytest.approx(1.0)
+    assert np.abs(st.velocities.sum(axis=0)).max() < 1e-12
+    assert st.phi == pytest.approx(0.3)
+    assert G.run(st, growth_rate=0.05, max_collisions=30_000) == "max_collisions"
+    path = tmp_path / "s.ckpt.h5"
+    G.save_state(st, path)
+    back = G.load_state(path)
+    for key in ("positions", "velocities", "diameters", "box"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(st, key))
+    assert (back.sigma, back.time, back.collisions) == (st.sigma, st.time, st.collisions)
+    # continuing the loaded state is the same trajectory as continuing the original
+    G.run(st, growth_rate=0.05, max_collisions=60_000)
+    G.run(back, growth_rate=0.05, max_collisions=60_000)
+    np.testing.assert_array_equal(back.positions, st.positions)
+    assert back.collisions == st.collisions == 60_000
+
+
+def test_target_phi_stops_exactly():
+    pk = G.generate(400, seed=2, target_phi=0.55, growth_rate=0.05, progress=False)
+    assert pk.info["stop_reason"] == "target_phi"
+    assert pk.phi == pytest.approx(0.55, rel=1e-9)
+    assert pk.info["max_overlap"] < 1e-9
+
+
+def test_given_radii_and_size_distribution():
+    r = np.linspace(0.4, 0.6, 200)
+    pk = G.generate(radii=r, seed=1, max_collisions=20_000, progress=False)
+    assert pk.info["stop_reason"] == "max_collisions"
+    np.testing.assert_allclose(np.sort(pk.radii) / pk.radii.mean(), np.sort(r) / r.mean(), rtol=1e-12)
+    poly = G.init(2000, seed=1, polydispersity=0.1)
+    assert np.std(poly.diameters) / np.mean(poly.diameters) == pytest.approx(0.1, rel=0.1)

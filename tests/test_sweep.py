@@ -306,3 +306,29 @@ def test_cli_with_its_own_local_cluster(tmp_path, capsys):
     assert len(read_index(out)) == 7
     assert main(["sweep", str(path), "-o", str(out), "-q"]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_smoke_sweep_real_pipeline(tmp_path):
+    """sweeps/smoke.toml end to end (LS → relax on both lines → compare.analyze → report), ~1–2 min.
+
+    Physical facts the sweep must reproduce even at N = 300: friction lowers the mechanical
+    coordination on both lines (Z(0) ≈ 6 isostatic, Z(∞) → 4), the RCP line keeps φ near the LS
+    packing's, and the RLP line loses density with friction.
+    """
+    root = Path(__file__).resolve().parents[1]
+    res = run_sweep(root / "sweeps" / "smoke.toml", outdir=tmp_path, stream=io.StringIO())
+    assert res.exit_status == 0, [(r["id"], r["error"]) for r in res.failed]
+    rows = {(r["protocol"], r["mu"]): r for r in read_index(tmp_path) if r["kind"] != "ls"}
+    for r in rows.values():
+        p = hardpack.read(tmp_path / r["path"])
+        assert p.contacts is not None and p.info["converged"]
+        assert p.info["mu"] == pytest.approx(r["mu_value"])
+        assert r["analysis"]["N"] == 300
+    for proto in ("rcp", "rlp"):
+        z0, zinf = rows[(proto, 0.0)]["analysis"]["Z"], rows[(proto, "inf")]["analysis"]["Z"]
+        assert 5.7 < z0 < 6.3 and zinf < 4.8 and zinf < z0
+    phi_rcp = [rows[("rcp", mu)]["analysis"]["phi"] for mu in (0.0, 0.1, 1.0, "inf")]
+    assert max(phi_rcp) - min(phi_rcp) < 0.02
+    assert rows[("rlp", "inf")]["analysis"]["phi"] < rows[("rlp", 0.0)]["analysis"]["phi"] - 0.02
+    assert (tmp_path / "report" / "index.html").is_file()

@@ -1,0 +1,233 @@
+"""Benchmark of the relax kernels against LAMMPS (same packing, same contact law, one core).
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_relax.py            # step cost, N = 10^3 and 10^4
+    .venv/bin/python benchmarks/bench_relax.py --long     # + wall time to force balance, N = 10^4, μ = 0.1
+    .venv/bin/python benchmarks/bench_relax.py --quick    # N = 10^3 only, fewer steps
+
+What it measures
+----------------
+1. Particle-steps per second (N × steps / CPU time of the process; the
+   machine is shared, so CPU time is the robust measure -- wall-clock rates
+   are recorded too) of a dense packing at
+   φ ≈ 0.64: an LS packing (data_small/ls_n1000_s1.h5 for N = 10^3;
+   ``hardpack.generate(n=10000, seed=1)`` for N = 10^4) with every radius
+   inflated by 0.1 % so that ~6 contacts per grain carry force, zero start
+   velocity, no background damping, Hertz with Tsuji damping (e = 0.5),
+   Mindlin friction μ = 0.5 (or μ = 0), glass-bead material, the same fixed
+   time step in both codes.
+   - relax: the kernel compiled for the effect set {hertz, friction} or {hertz};
+   - LAMMPS ``pair_style granular`` ``hertz/material E e ν tangential mindlin
+     NULL 1.0 μ damping tsuji`` with ``fix nve/sphere`` (μ = 0: ``tangential
+     linear_nohistory 1.0 0``);
+   - LAMMPS legacy ``pair_style gran/hertz/history`` (k_n = 4/3 E*, k_t = 2/7 k_n).
+   A user compares relax with LAMMPS at the same N and μ; the reference on this
+   machine class is LAMMPS ≈ 3.5e6 (granular, μ = 0.5), ≈ 7e6 (legacy).
+2. ``--long``: wall time for relax.run to reach static equilibrium for N = 10^4
+   on the RCP line (from the LS packing) and the RLP line (random start), μ = 0.1.
+
+Results: a table on stdout and ``benchmarks/results/relax.json`` (with the
+machine, its load average -- other jobs share this 2-core machine -- and the
+compile time of the kernels).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from hardpack import read  # noqa: E402
+from hardpack.atomic import atomic_path  # noqa: E402
+from hardpack.export import write_lammps_data  # noqa: E402
+from hardpack.packing import Packing  # noqa: E402
+from relax.material import Material  # noqa: E402
+
+MAT = Material()
+E_RESTITUTION = 0.5
+
+
+def machine() -> dict:
+    import numba
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(), "loadavg_1_5_15": list(os.getloadavg()),
+            "python": sys.version.split()[0], "numpy": np.__version__, "numba": numba.__version__,
+            "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+
+def packing(n: int) -> Packing:
+    if n == 1000:
+        p = read(ROOT / "data_small" / "ls_n1000_s1.h5")
+    else:
+        cache = Path(tempfile.gettempdir()) / f"coordinon_bench_ls_n{n}_s1.h5"
+        if cache.is_file():
+            p = read(cache)
+        else:
+            import hardpack
+            print(f"# making the LS packing N={n} (hardpack.generate, seed 1) ...", file=sys.stderr)
+            p = hardpack.generate(n=n, seed=1, progress=False)
+            p.write(cache)
+    return Packing(p.positions, p.radii * 1.001, p.box)
+
+
+def bench_relax(p: Packing, mu: float, steps: int, dt_red: float):
+    from relax.engine import Engine
+    from relax import _kernels_step as K
+    eff = frozenset({"hertz", "friction"} if mu > 0 else {"hertz"})
+    params = {"effects.hertz.damping": "tsuji", "effects.hertz.restitution": E_RESTITUTION,
+              "effects.friction.tangential_damping": 1.0, "timestep.fraction": 0.5, "protocol.skin": 0.1}
+    ell = MAT.length_scale_m(float(p.radii.mean()))
+    t0 = time.perf_counter()
+    e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True)
+    t_init = time.perf_counter() - t0
+    # fixed time step: dt_max = dt and a fraction so large that the cap always applies
+    e.prm[K.P_DTMAX] = dt_red
+    e.prm[K.P_FRAC] = 1e6
+    e.step(10)
+    t0, c0 = time.perf_counter(), time.process_time()
+    e.step(steps)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"particle_steps_per_s": p.n * steps / cpu, "particle_steps_per_wall_s": p.n * steps / wall,
+            "wall_s": wall, "cpu_s": cpu, "steps": steps,
+            "init_incl_compile_s": t_init, "contacts": int(e.stats[K.S_NC]), "rebuilds": int(e.stats[K.S_NBUILD])}
+
+
+def _load_lammps():
+    venv_lib = Path(sys.prefix) / "lib"
+    for name in ("libmpi.so.12", "libmpi.so"):
+        if (venv_lib / name).is_file():      # the PyPI 'lammps' wheel links the mpich wheel's libmpi
+            ctypes.CDLL(str(venv_lib / name), mode=ctypes.RTLD_GLOBAL)
+            break
+    import lammps
+    return lammps
+
+
+def bench_lammps(p: Packing, mu: float, steps: int, dt_s: float, style: str):
+    try:
+        lammps = _load_lammps()
+    except Exception as exc:  # noqa: BLE001
+        return {"error": f"LAMMPS unavailable: {type(exc).__name__}: {exc}"}
+    ell = MAT.length_scale_m(float(p.radii.mean()))
+    si = Packing(p.positions * ell, p.radii * ell, p.box * ell)
+    with tempfile.TemporaryDirectory() as tmp:
+        data = Path(tmp) / "p.data"
+        write_lammps_data(si, data, density=MAT.density)
+        lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        E = MAT.young_modulus
+        nu = MAT.poisson_ratio
+        estar = E / (2 * (1 - nu * nu))
+        d = 2 * float(si.radii.mean())
+        cmds = ["units si", "atom_style sphere", "boundary p p p", "comm_modify vel yes",
+                f"read_data {data}", f"neighbor {0.1 * d!r} bin", "neigh_modify delay 0 every 1 check yes"]
+        if style == "granular":
+            tang = (f"tangential mindlin NULL 1.0 {mu}" if mu > 0 else "tangential linear_nohistory 1.0 0.0")
+            cmds += ["pair_style granular",
+                     f"pair_coeff * * hertz/material {E!r} {E_RESTITUTION} {nu} {tang} damping tsuji"]
+        else:
+            kn = 4.0 / 3.0 * estar
+            m = MAT.density * math.pi / 6 * d ** 3
+            gamma_n = 1e5   # 1/s: mild viscous normal damping (m_eff γ_n v_n), of little effect on cost
+            cmds += [f"pair_style gran/hertz/history {kn!r} {2.0 / 7.0 * kn!r} {gamma_n!r} {0.5 * gamma_n!r} {mu} 1",
+                     "pair_coeff * *"]
+        cmds += ["fix 1 all nve/sphere", f"timestep {dt_s!r}", "thermo 0", "run 10"]
+        for c in cmds:
+            lmp.command(c)
+        t0, c0 = time.perf_counter(), time.process_time()
+        lmp.command(f"run {steps}")
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        natoms = lmp.get_natoms()
+        lmp.close()
+    return {"particle_steps_per_s": natoms * steps / cpu, "particle_steps_per_wall_s": natoms * steps / wall,
+            "wall_s": wall, "cpu_s": cpu, "steps": steps,
+            "version": str(lammps.__version__) if hasattr(lammps, "__version__") else "?"}
+
+
+def time_step_red(p: Packing) -> float:
+    """A common fixed time step: 0.2 × 2/ω with ω² = 12 k_n/m at the 0.1 % overlap (reduced units)."""
+    estar = MAT.effective_young_reduced
+    r = float(p.radii.mean())
+    delta = 0.002 * r
+    kn = 2 * estar * math.sqrt(r / 2 * delta) * (1 + 3.5 * 8 * MAT.effective_shear_reduced / (2 * estar))
+    m = 4 / 3 * math.pi * r ** 3
+    return 0.2 * 2 / math.sqrt(12 * kn / m)
+
+
+def force_balance(n: int, mu: float):
+    import relax
+    out = {}
+    big = packing(n)
+    ls = Packing(big.positions, big.radii / 1.001, big.box)
+    for line, scene, pk in (("rcp", ROOT / "scenes" / "rcp-line.toml", ls),
+                            ("rlp", ROOT / "scenes" / "rlp-line.toml", None)):
+        sc = relax.Scene.from_toml(scene)
+        if pk is None:
+            import dataclasses
+            sc = dataclasses.replace(sc.with_params(input__n=n), n=n)
+        t0 = time.perf_counter()
+        r = relax.run(sc, pk, mu=mu, progress=True)
+        out[line] = {"N": n, "mu": mu, "wall_s": time.perf_counter() - t0, "steps": r.info["steps"],
+                     "converged": r.info["converged"], "phi": r.packing_fraction, "Z": r.info["Z"]}
+        print(f"force balance {line} N={n} mu={mu}: {out[line]}", file=sys.stderr)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="N = 10^3 only, fewer steps")
+    ap.add_argument("--long", action="store_true", help="also the wall time to force balance, N = 10^4, μ = 0.1")
+    ap.add_argument("--steps", type=int, default=None)
+    args = ap.parse_args(argv)
+    sizes = [1000] if args.quick else [1000, 10000]
+    rows = []
+    res = {"machine_start": machine(), "material": MAT.__dict__, "note":
+           "one core; the machine is shared with other jobs (see loadavg); fixed common time step"}
+    for n in sizes:
+        p = packing(n)
+        steps = args.steps or (2000 if args.quick else max(500, int(4e7 / n / 4)))
+        dt_red = time_step_red(p)
+        dt_s = dt_red * MAT.time_unit_s(MAT.length_scale_m(float(p.radii.mean())))
+        for mu in (0.0, 0.5):
+            r = bench_relax(p, mu, steps, dt_red)
+            g = bench_lammps(p, mu, steps, dt_s, "granular")
+            leg = bench_lammps(p, mu, steps, dt_s, "legacy")
+            row = {"N": n, "phi": p.packing_fraction, "mu": mu, "dt_s": dt_s, "relax": r,
+                   "lammps_granular": g, "lammps_legacy": leg, "loadavg_1": os.getloadavg()[0]}
+            rows.append(row)
+            fmt = lambda d: f"{d['particle_steps_per_s']:.3g}" if "particle_steps_per_s" in d else "n/a"  # noqa: E731
+            print(f"N={n:6d} phi={p.packing_fraction:.3f} mu={mu:3.1f}  relax {fmt(r):>9}  "
+                  f"LAMMPS granular {fmt(g):>9}  legacy {fmt(leg):>9}  particle-steps/s  "
+                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+    for n in sizes:
+        a = [r for r in rows if r["N"] == n]
+        ratio = a[1]["relax"]["cpu_s"] / a[0]["relax"]["cpu_s"]
+        print(f"N={n}: frictional / frictionless step cost (relax) = {ratio:.2f}")
+    res["step_cost"] = rows
+    if args.long:
+        res["force_balance"] = force_balance(10000, 0.1)
+    res["machine_end"] = machine()
+    out = ROOT / "benchmarks" / "results" / "relax.json"
+    out.parent.mkdir(exist_ok=True)
+    with atomic_path(out) as tmp:
+        Path(tmp).write_text(json.dumps(res, indent=1, default=float))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

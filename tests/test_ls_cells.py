@@ -1,0 +1,51 @@
+"""Neighbour-shell search: cell grid against the all-images scan, and list symmetry."""
+
+import numpy as np
+
+from hardpack._ls_cells import cell_index, cell_insert, find_neighbours
+from hardpack.generator import _grid
+
+
+def build(c, rs, box, use_cells, nc, clen, nimg, cap=256):
+    n = c.shape[0]
+    head = np.full(int(np.prod(nc)), -1, np.int32)
+    nxt = np.full(n, -1, np.int32)
+    prv = np.full(n, -1, np.int32)
+    cell_of = np.full(n, -1, np.int32)
+    if use_cells:
+        for i in range(n):
+            cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
+    out = []
+    for i in range(n):
+        oj = np.empty(cap, np.int32)
+        os_ = np.empty((cap, 3), np.int8)
+        m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, oj, os_)
+        assert m >= 0
+        out.append({(int(oj[k]), tuple(int(s) for s in os_[k])) for k in range(m)})
+    return out
+
+
+def test_cells_match_all_images_and_are_symmetric(rng):
+    n = 400
+    box = np.array([9.0, 10.0, 11.0])
+    c = rng.random((n, 3)) * box
+    rs = rng.uniform(0.4, 0.8, n)
+    use, nc, clen, nimg = _grid(box, 2 * rs.max(), n)
+    assert use
+    fast = build(c, rs, box, True, nc, clen, nimg)
+    slow = build(c, rs, box, False, nc, clen, np.array([1, 1, 1]))
+    assert fast == slow
+    for i, nb in enumerate(fast):
+        for j, s in nb:
+            assert (i, tuple(-x for x in s)) in fast[j]
+
+
+def test_find_neighbours_reports_overflow(rng):
+    c = rng.random((50, 3)) * 3.0
+    rs = np.full(50, 0.8)
+    box = np.full(3, 3.0)
+    use, nc, clen, nimg = _grid(box, 1.6, 50)
+    oj = np.empty(4, np.int32)
+    os_ = np.empty((4, 3), np.int8)
+    head = np.full(int(np.prod(nc)), -1, np.int32)
+    assert find_neighbours(0, c, rs, box, False, nc, clen, head, np.full(50, -1, np.int32), nimg, oj, os_) == -1
