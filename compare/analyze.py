@@ -20,8 +20,11 @@ from ._progress import Progress
 from .coordination import Coordination
 from .gz import GZ
 
+#: Relative radius spread std(R)/mean(R) above which a packing counts as polydisperse.
+POLY_TOL = 1e-3
+
 #: Keys of the row returned by :func:`analyze`, in table order.
-ROW_KEYS = ("file", "N", "phi", "Z", "Z_source", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "Z_forces", "z",
+ROW_KEYS = ("file", "N", "phi", "polydispersity", "Z", "Z_source", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "Z_forces", "z",
             "n_rattlers", "ws_mean", "ws_theory", "vvor_mean", "vvor_reduced_mean", "vquad_rel_err",
             "k_gamma", "mu", "protocol", "X_estimate", "phi_theory_z", "dr", "contact_tol", "h_z")
 
@@ -64,7 +67,8 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
         table, else contact tolerance; rattlers excluded); ``Z_gz0`` = g_z(0)
         over all particles; ``z`` = g_z(dr); ``ws_mean`` = ⟨w^s⟩ of Eq. (vor2);
         ``ws_theory`` = 2√3/z (Eq. (hamil)); ``vvor_mean`` mean exact Voronoi
-        volume (length³); ``k_gamma`` Aste's k; ``X_estimate`` compactivity
+        volume (length³); ``k_gamma`` Aste's k (nan for polydisperse packings,
+        std(R)/mean(R) > 1e-3, where the law's v_min does not hold); ``X_estimate`` compactivity
         (units of V_g) from (Z, φ); ``mu``/``protocol`` copied from ``info``.
     details : dict, only if ``details=True``
         ``gz`` (:class:`GZ`), ``coordination``, ``voronoi``, ``quadrature`` objects.
@@ -80,6 +84,10 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
         raise ValueError(f"dr: {dr} exceeds dr_max={dr_max}; raise dr_max")
     if p.n < 2:
         raise ValueError(f"packing: N={p.n}; analysis needs at least 2 particles")
+    # every parameter is validated here, before any work
+    coord = Coordination(dr=dr, contact_tol=contact_tol, min_contacts=min_contacts, force_tol=force_tol)
+    quad = VoronoiQuadrature(n_directions=n_directions, seed=seed, progress=progress)
+    theory._check_h(h_z)
     check_distinct(p)
     prog = Progress(f"analyze {Path(name).name or 'packing'}", enabled=progress)
     timings = {}
@@ -100,7 +108,6 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
 
     t = time.perf_counter()
     near = gap <= max(dr, contact_tol)
-    coord = Coordination(dr=dr, contact_tol=contact_tol, min_contacts=min_contacts, force_tol=force_tol)
     coord.compute(p, pairs=(i[near], j[near], gap[near]))
     timings["rattlers"] = time.perf_counter() - t
     prog.say("coordination done")
@@ -112,12 +119,15 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     prog.say("Voronoi cells done")
 
     t = time.perf_counter()
-    quad = VoronoiQuadrature(n_directions=n_directions, seed=seed, progress=progress).compute(p, voronoi=vor)
+    quad.compute(p, voronoi=vor)
     timings["ws"] = time.perf_counter() - t
     prog.say("Eq. (vor1) quadrature done")
 
     vred = vor.reduced_volumes
-    kg = kgamma_fit(vred) if p.n >= 2 else {"k": float("nan")}
+    poly = float(p.radii.std() / p.radii.mean())
+    # Aste's k-Gamma law with the dodecahedron minimum v_min holds for equal spheres only: with
+    # unequal radii centre-Voronoi cells go below v_min (measured: 0.85 V_g at 10 % spread)
+    kg = kgamma_fit(vred) if poly <= POLY_TOL else {"k": float("nan")}
     Z = coord.Z
     phi = p.packing_fraction
     z = coord.z
@@ -125,6 +135,7 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
         "file": name,
         "N": p.n,
         "phi": phi,
+        "polydispersity": poly,
         "Z": Z,
         "Z_source": coord.Z_source,
         "Z_gz0": coord.Z_gz0,
@@ -151,6 +162,19 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     if details:
         return row, {"gz": gz, "coordination": coord, "voronoi": vor, "quadrature": quad, "packing": p}
     return row
+
+
+def json_safe(obj):
+    """A copy of a row (or any nested dict/list) valid as strict JSON: nan → None, ±inf → "inf"/"-inf"."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    return obj
 
 
 def _scalar(v):

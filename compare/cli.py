@@ -29,14 +29,14 @@ def _kwargs(args):
 
 
 def _cmd_analyze(args) -> int:
-    from .analyze import analyze, format_table
+    from .analyze import analyze, format_table, json_safe
 
     rows = []
     for path in args.files:
         row = analyze(path, **_kwargs(args))
         rows.append(row)
         if args.json:
-            print(json.dumps(row, default=float), flush=True)
+            print(json.dumps(json_safe(row), allow_nan=False), flush=True)
     if not args.json:
         print(format_table(rows))
     return 0
@@ -46,7 +46,8 @@ def register_analyze(sub) -> None:
     p = sub.add_parser("analyze", help="measure Z, z, rattlers, Voronoi volumes, <w^s>, X (one row per file)",
                        description="Measure packings against the theory of random packings (Song, Wang, Makse).")
     p.add_argument("files", nargs="+", help="packing files (.h5, .extxyz, .xyzd)")
-    p.add_argument("--json", action="store_true", help="one JSON object per file instead of a table")
+    p.add_argument("--json", action="store_true",
+                   help="one JSON object per line and file instead of a table (nan → null, inf → \"inf\")")
     _common(p)
     p.set_defaults(func=_cmd_analyze)
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import theory
 from ._progress import Progress
-from .analyze import ROW_KEYS, analyze
+from .analyze import ROW_KEYS, analyze, json_safe
 
 #: Iso-compactivity lines drawn in the phase diagram (units of V_g).
 ISO_X = (0.002, 0.005, 0.01, 0.02, 0.05, math.inf)
@@ -268,5 +268,5 @@ table{{border-collapse:collapse;font-size:12px}} td,th{{border:1px solid #ccc;pa
     with atomic_path(index, suffix=".html") as tmp:
         Path(tmp).write_text(doc, encoding="utf-8")
     with atomic_path(outdir / "table.json", suffix=".json") as tmp:
-        Path(tmp).write_text(json.dumps(rows, indent=1, default=float), encoding="utf-8")
+        Path(tmp).write_text(json.dumps(json_safe(rows), indent=1, allow_nan=False), encoding="utf-8")
     return index

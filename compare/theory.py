@@ -113,7 +113,6 @@ def _panels(Z, beta, lnh):
     slope = abs(dL(zmax))
     scale = min(b - a, 1.0 / max(slope, math.sqrt(curv), 1e-300))
     scale = max(scale, (b - a) * 1e-15)
-    edges = [zmax]
     # geometric panels outward on each side
     nodes, weights = [], []
     for side, end in ((-1.0, a), (1.0, b)):
@@ -130,7 +129,6 @@ def _panels(Z, beta, lnh):
             t = mid + half * _GL_X
             nodes.append(zmax + side * t)
             weights.append(half * _GL_W)
-    del edges
     return np.concatenate(nodes), np.concatenate(weights), L(zmax)
 
 

@@ -38,6 +38,11 @@ def atomic_path(path, suffix: str | None = None):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=(suffix if suffix is not None else path.suffix) + ".part",
                                dir=folder)
     os.close(fd)
+    # mkstemp creates the file with mode 0600; give the result the permissions an ordinary
+    # open() would (0666 less the umask), so shared data and reports stay readable.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         yield tmp
         with open(tmp, "rb+") as fh:

@@ -95,3 +95,35 @@ def test_progress_lines(capsys):
     # fast analyses stay quiet (lines only every ~2 s); progress=False is always quiet
     analyze(fcc(4), progress=False)
     assert capsys.readouterr().err == ""
+
+
+def test_parameters_checked_before_work():
+    for kwargs, field in (({"n_directions": 0}, "n_directions"), ({"min_contacts": -1}, "min_contacts"),
+                          ({"h_z": -1.0}, "h_z"), ({"contact_tol": -1.5}, "contact_tol"),
+                          ({"force_tol": -1.0}, "force_tol")):
+        with pytest.raises(ValueError, match=field):
+            analyze(fcc(4), progress=False, **kwargs)
+
+
+def test_polydisperse_row(data_small, rng):
+    # centre-Voronoi cells of unequal spheres can be smaller than the dodecahedron bound, so
+    # the k-Gamma fit is not reported; w^s uses each particle's own V_g
+    path = data_small / "ls_n1000_poly0.1_s3.h5"
+    if path.exists():
+        p = __import__("hardpack").read(path)
+    else:  # the LS engineer's file is not there yet: a seeded random polydisperse configuration
+        p = Packing(rng.uniform(0, 12, (1000, 3)), rng.uniform(0.2, 0.3, 1000), 12.0)
+    row, det = analyze(p, progress=False, details=True)
+    assert row["polydispersity"] > 0.05
+    assert math.isnan(row["k_gamma"])
+    vg = 4 / 3 * np.pi * p.radii ** 3
+    assert row["ws_mean"] == pytest.approx(np.mean(det["voronoi"].volumes / vg) - 1, rel=3e-3)
+    assert det["voronoi"].volumes.sum() == pytest.approx(p.volume, rel=1e-9)
+
+
+def test_json_safe():
+    from compare.analyze import json_safe
+
+    out = json_safe({"a": float("nan"), "b": [math.inf, -math.inf, np.float64(2.5)], "c": {"d": np.int64(3)}})
+    assert out == {"a": None, "b": ["inf", "-inf", 2.5], "c": {"d": 3}}
+    json.dumps(out, allow_nan=False)

@@ -23,8 +23,10 @@ def fcc_file(tmp_path, n_cells=4):
 def test_analyze_json_and_table(tmp_path, capsys):
     path = fcc_file(tmp_path)
     assert main(["analyze", str(path), "--json", "--quiet"]) == 0
-    row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    row = json.loads(line, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))   # strict JSON
     assert row["N"] == 256 and abs(row["Z"] - 12) < 1e-12
+    assert row["X_estimate"] is None and row["k_gamma"] > 1e12   # Z = 12: outside the theory (nan → null)
     assert main(["analyze", str(path), str(path), "--quiet"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("file") and len(out) == 4

@@ -94,3 +94,14 @@ def test_error_inside_the_write_leaves_no_partial_file(tmp_path, rng):
     with pytest.raises(ValueError, match="reserved"):
         p.write(tmp_path / "p.h5")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_written_files_have_ordinary_permissions(tmp_path, rng):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        _packing(rng).write(tmp_path / "p.h5")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "p.h5").stat().st_mode & 0o777 == 0o644
