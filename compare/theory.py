@@ -194,13 +194,21 @@ def phi_iso_x(Z, X, h_z: float = H_Z_DEFAULT):
     return float(out) if out.ndim == 0 else out
 
 
-def triangle():
-    """Vertices of the phase-diagram triangle in the (Z, φ) plane, shape (3, 2).
+def triangle(n_points: int = 64):
+    """Boundary of the phase-diagram region in the (Z, φ) plane, shape (n_points + 1, 2).
 
-    (4, φ_RLP) — (6, φ_RCP) along the RLP line φ = Z/(Z + 2√3);
-    (6, φ_RCP) — (4, φ_RCP) along the RCP line; (4, φ_RCP) — (4, φ_RLP), the G-line Z = 4.
+    The region of Fig. 1b ("the yellow triangle") is bounded by the RLP line
+    φ = Z/(Z + 2√3) from (4, φ_RLP) to (6, φ_RCP), sampled at ``n_points``
+    values of Z (it is curved, so its end points alone would cut the region),
+    the RCP line φ = φ_RCP back to (4, φ_RCP), and the G-line Z = 4, which
+    closes the polygon.  The first and last rows are the corners (4, φ_RLP)
+    and (4, φ_RCP).
     """
-    return np.array([[Z_MIN, PHI_RLP], [Z_MAX, PHI_RCP], [Z_MIN, PHI_RCP]])
+    if n_points < 2:
+        raise ValueError(f"n_points: need at least 2 samples of the RLP line, got {n_points}")
+    Z = np.linspace(Z_MIN, Z_MAX, n_points)
+    rlp = np.column_stack([Z, phi_of_z(Z)])
+    return np.vstack([rlp, [[Z_MIN, PHI_RCP]]])
 
 
 def estimate_compactivity(Z, phi, h_z: float = H_Z_DEFAULT) -> float:

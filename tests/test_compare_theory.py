@@ -79,8 +79,13 @@ def test_estimate_outside_triangle():
 
 
 def test_triangle_and_errors():
-    tri = t.triangle()
-    assert_allclose(tri, [[4, t.PHI_RLP], [6, t.PHI_RCP], [4, t.PHI_RCP]])
+    tri = t.triangle(n_points=33)
+    assert tri.shape == (34, 2)
+    assert_allclose(tri[[0, 32, 33]], [[4, t.PHI_RLP], [6, t.PHI_RCP], [4, t.PHI_RCP]], rtol=1e-15)
+    # the lower edge is the RLP line itself, not its chord
+    assert_allclose(tri[:33, 1], tri[:33, 0] / (tri[:33, 0] + 2 * np.sqrt(3)), rtol=1e-15)
+    with pytest.raises(ValueError, match="n_points"):
+        t.triangle(1)
     with pytest.raises(ValueError, match="Z"):
         t.phi_iso_x(7.0, 1.0)
     with pytest.raises(ValueError, match="h_z"):

@@ -31,7 +31,8 @@ def cheap_runner(spec):
 
     Options (from [relax.options] / [generator]): ``sleep`` seconds, ``fail_mu`` (raise at that μ),
     ``fail_ls`` (raise in every LS run), ``marker_dir`` (write ``<id>@<pid>@<ns>`` on start),
-    ``slow_id``/``slow_sleep`` (sleep longer in one run).
+    ``slow_id``/``slow_sleep`` (sleep longer in one run), ``unconverged_mu`` (report
+    ``converged = False`` at that finite μ value).
     """
     o = spec.options
     if o.get("marker_dir"):
@@ -49,7 +50,7 @@ def cheap_runner(spec):
         pos = rng.random((spec.n, 3)) * BOX
     info = {"runner_pid": os.getpid()}
     if spec.kind != "ls":
-        info.update(mu=spec.mu_value, converged=True)
+        info.update(mu=spec.mu_value, converged=spec.mu_value != o.get("unconverged_mu"))
     return hardpack.Packing(pos, 0.2, BOX, info=info)
 
 
@@ -84,8 +85,9 @@ retries = {retries}
 """
 
 
-def config(relax="", generator="", retries=0):
-    return parse_sweep(SWEEP.format(relax=relax, generator=generator, retries=retries))
+def config(relax="", generator="", retries=0, sweep=""):
+    text = SWEEP.format(relax=relax, generator=generator, retries=retries)
+    return parse_sweep(text.replace("[sweep]", "[sweep]\n" + sweep, 1))
 
 
 @pytest.fixture(scope="module")
@@ -223,6 +225,21 @@ def test_failures_are_collected_with_their_message(tmp_path, client):
     # resuming retries only the failed ones (here they fail again)
     res2 = sweep(config(relax="fail_mu = 0.1", retries=1), tmp_path, client, resume=True)
     assert {r["id"] for r in res2.rows if not r["resumed"]} == set(failed) and res2.exit_status == 1
+
+
+def test_unconverged_runs_are_kept_and_flagged(tmp_path, client):
+    relax = "unconverged_mu = 1e6"
+    stream = io.StringIO()
+    res = sweep(config(relax=relax), tmp_path, client, stream=stream)
+    flagged = {r["id"] for r in res.rows if r["status"] == "unconverged"}
+    assert flagged == {f"{p}_n20_s{s}_muinf" for p in ("rcp", "rlp") for s in (1, 2)}
+    assert all(r["converged"] is False for r in res.rows if r["id"] in flagged)
+    assert res.exit_status == 1 and "unconverged rcp_n20_s1_muinf" in stream.getvalue()
+    # kept: a resume does not redo them; allowed, the same sweep exits 0
+    res2 = sweep(config(relax=relax, sweep="allow_unconverged = true"), tmp_path / "b", client)
+    assert res2.exit_status == 0 and len([r for r in res2.rows if r["status"] == "unconverged"]) == 4
+    res3 = sweep(config(relax=relax), tmp_path, client, resume=True)
+    assert all(r["resumed"] for r in res3.rows) and res3.exit_status == 1
 
 
 def test_failed_dependency_fails_its_dependents(tmp_path, client):
