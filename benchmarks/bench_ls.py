@@ -11,7 +11,7 @@ Measures, on one core:
 
 Rates are per CPU second of this process (``time.process_time``), so that a shared machine does
 not hide the code's own speed; wall times are recorded too.  Prints a table and writes JSON to benchmarks/results/ls.json.  The default invocation takes
-about 10 minutes on an idle core; --quick skips N = 10^4 jams; --big adds the long cases.
+about 5 CPU minutes (16 min wall on a shared, busy 2-core machine); --quick skips N = 10^4 jams; --big adds the long cases.
 
     .venv/bin/python benchmarks/bench_ls.py [--quick] [--big] [--accuracy] [--no-spheropack]
 """

@@ -106,13 +106,50 @@ def smoke(workers: int = 2) -> dict:
                      for r in rows]}
 
 
+def single_runs(n: int, mus=(0.0, 1.0, 1e6), seed: int = 1) -> list[dict]:
+    """One after another, in this process: the LS run and the RCP/RLP runs at each μ, N = n.
+
+    These are the runs of a sweep (``pipeline_runner``), timed one by one: the numbers that
+    size a sweep (total ≈ Σ run times / workers) and a cluster job's walltime (the slowest run).
+    """
+    from compare.sweep import pipeline_runner
+    from compare.sweepfile import RunSpec
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        ls_path = Path(tmp) / "ls.h5"
+        t0 = time.perf_counter()
+        ls = pipeline_runner(RunSpec(id="ls", kind="ls", n=n, seed=seed, mu=None, mu_value=None, depends=(),
+                                     scene=None, options={}, key=""))
+        rows.append({"kind": "ls", "n": n, "mu": None, "wall_s": time.perf_counter() - t0,
+                     "phi": ls.packing_fraction, "Z": None, "converged": None})
+        ls.write(ls_path)
+        for proto in ("rcp", "rlp"):
+            for mu in mus:
+                spec = RunSpec(id=proto, kind=proto, n=n, seed=seed, mu=mu, mu_value=mu, depends=(),
+                               scene=str(ROOT / "scenes" / f"{proto}-line.toml"), options={},
+                               key="").with_inputs(ls=ls_path)
+                t0 = time.perf_counter()
+                p = pipeline_runner(spec)
+                rows.append({"kind": proto, "n": n, "mu": mu, "wall_s": time.perf_counter() - t0,
+                             "phi": p.packing_fraction, "Z": p.info.get("Z"), "converged": p.info.get("converged"),
+                             "steps": p.info.get("steps"), "loadavg": os.getloadavg()[0]})
+                print(f"  {proto} N={n} mu={mu:g}: {rows[-1]['wall_s']:.1f} s, phi={rows[-1]['phi']:.4f} "
+                      f"Z={rows[-1]['Z']:.3f}", flush=True)
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="also time the real smoke sweep")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--single", type=int, default=None, metavar="N",
+                    help="also time single pipeline runs (LS, RCP and RLP at mu = 0, 1, 1e6) at this N")
     args = ap.parse_args(argv)
+    from _machine import machine  # benchmarks/_machine.py
+
     out = {"benchmark": "bench_sweep", "platform": platform.platform(), "python": sys.version.split()[0],
-           "cpu_count": os.cpu_count(), "loadavg_before": os.getloadavg()}
+           "cpu_count": os.cpu_count(), "loadavg_before": os.getloadavg(), "machine": machine()}
     out["cluster_startup_s"], out["overhead"] = overhead(args.workers)
     print(f"LocalCluster start-up ({args.workers} worker processes): {out['cluster_startup_s']:.2f} s")
     print(f"{'runs':>5} {'sleep/run':>9} {'serial loop':>11} {'dask sweep':>10} {'ideal':>7} {'overhead/run':>12}")
@@ -127,6 +164,9 @@ def main(argv=None) -> int:
             phi = f"{r['phi']:.4f}" if r["phi"] is not None else "-"
             z = f"{r['Z']:.3f}" if r["Z"] is not None else "-"
             print(f"  {r['id']:22s} {r['status']:11s} {r['wall_s'] or 0:7.1f} s  phi={phi} Z={z}")
+    if args.single:
+        print(f"\nsingle runs at N={args.single} (one after another, one process):")
+        out["single_runs"] = single_runs(args.single)
     out["loadavg_after"] = os.getloadavg()
     print(f"\nmachine: {out['platform']}, {out['cpu_count']} cores, load average before "
           f"{out['loadavg_before'][0]:.2f}, after {out['loadavg_after'][0]:.2f}")

@@ -396,14 +396,14 @@ class _Progress:
 def _eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
     """Remaining wall time, s.
 
-    Per kind (ls/rcp/rlp) the mean wall time of the runs finished in this
-    invocation; each waiting run costs that mean, each running one the mean less
+    Per kind (ls/rcp/rlp) the mean wall time of the finished runs (reused ones
+    included: their files record it); each waiting run costs that mean, each running one the mean less
     the time it has run already (not below 0); the sum is shared by the workers.
     ``running`` lists (spec, elapsed seconds) of the running runs.
     """
     walls: dict[str, list] = {}
     for row in rows_by_id.values():
-        if row["status"] in ("done", "unconverged") and not row["resumed"] and row["wall_s"]:
+        if row["status"] in ("done", "unconverged") and row["wall_s"]:
             walls.setdefault(row["kind"], []).append(row["wall_s"])
     if not walls:
         return None

@@ -5,6 +5,12 @@ Imports here stay light: Dask, numba and the stages load only when the command r
 
 from __future__ import annotations
 
+import signal
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
 
 def _cmd_sweep(args) -> int:
     from .sweep import run_sweep
@@ -13,11 +19,17 @@ def _cmd_sweep(args) -> int:
     config = load_sweep(args.sweep_file)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
-    result = run_sweep(config, outdir=args.output, resume=args.resume, scheduler=args.scheduler,
-                       workers=args.workers, report=False if args.no_report else None,
-                       progress=not args.quiet)
-    print(f"sweep {config.name}: {len(result.done)}/{len(result.rows)} runs finished, "
-          f"{len(result.failed)} failed; index {result.index_path}"
+    # SIGTERM (kill, SLURM at walltime) ends the sweep like Ctrl-C: futures cancelled, index written.
+    old = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        result = run_sweep(config, outdir=args.output, resume=args.resume, scheduler=args.scheduler,
+                           workers=args.workers, report=False if args.no_report else None,
+                           progress=not args.quiet)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    unconverged = sum(r["status"] == "unconverged" for r in result.rows)
+    print(f"sweep {config.name}: {len(result.done)}/{len(result.rows)} runs finished "
+          f"({unconverged} unconverged), {len(result.failed)} failed; index {result.index_path}"
           + (f"; report {result.report}" if result.report else ""))
     return result.exit_status
 

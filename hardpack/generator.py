@@ -45,9 +45,11 @@ from .packing import Packing
 __all__ = ["generate", "init", "run", "to_packing", "LSState", "save_state", "load_state",
            "STOP_REASONS", "DEFAULT_GROWTH_RATE", "max_overlap"]
 
-#: Default growth rate γ = d ln σ / dt.  Chosen from the accuracy/time table in
-#: docs/generator.md: at 0.02 (spheropack's default too) N=10^4 jams at φ≈0.64
-#: with Z−6 within the contact-count noise, well inside the 60 s budget.
+#: Default growth rate γ = d ln σ / dt.  Chosen from the tables in docs/generator.md: at 0.02
+#: (spheropack's default too) equal spheres jam at φ ≈ 0.641 (random close packing) and N=10^4
+#: takes ~50 CPU seconds; faster rates give looser packings (0.625 at 0.1), slower ones start to
+#: order (0.652 at 0.001).  The contact network of constant-rate growth is hypostatic
+#: (Z ≈ 5.6 among non-rattlers); pass ``final_growth_rate=growth_rate/10`` for Z within 0.1 of 6.
 DEFAULT_GROWTH_RATE = 0.02
 
 #: Why a run stopped.

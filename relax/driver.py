@@ -4,7 +4,8 @@ Stop criteria (all must hold, after ``stop.min_steps`` steps):
 
 - max_i |F_i| / ⟨f_n⟩ < ``stop.force_tol`` (and the same for torques over
   ⟨f_n⟩⟨R⟩), F_i the net force on grain i, ⟨f_n⟩ the mean normal contact force;
-- (E_kin / N) / (⟨f_n⟩ d̄) < ``stop.ke_tol``, d̄ the mean diameter;
+- (E_kin / N) / (⟨f_n⟩ d̄) < ``stop.ke_tol``, d̄ the mean diameter, E_kin summed
+  over grains in contact (a rattler without contacts flies freely in its cage);
 - with the pressure servo: |P − P_target| / P_target < ``stop.pressure_tol``.
 
 A run that reaches ``stop.max_steps`` or ``stop.max_wall_time`` first
@@ -148,7 +149,7 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     def measures():
         fr = engine.force_ratio()
         mf = engine.mean_fn_red
-        ke = engine.kinetic_energy_red() / n
+        ke = engine.kinetic_energy_red(in_contact_only=True) / n
         ke_ratio = ke / (mf * dbar) if mf > 0 else math.inf
         perr = abs(engine.pressure_red - p_target) / p_target if engine.servo else 0.0
         return fr, ke_ratio, perr, ke

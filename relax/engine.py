@@ -268,10 +268,17 @@ class Engine:
         nc = self.stats[K.S_NC]
         return float(self.stats[K.S_SUMFN] / nc) if nc > 0 else 0.0
 
-    def kinetic_energy_red(self) -> float:
-        ke = 0.5 * float(np.sum(self.mass[:, None] * self.v ** 2))
+    def kinetic_energy_red(self, in_contact_only: bool = False) -> float:
+        """Kinetic energy (translation + rotation), reduced units.
+
+        With ``in_contact_only`` only grains touching something at the last
+        force evaluation count: a rattler without contacts flies freely through
+        its cage and carries no information about static equilibrium.
+        """
+        sel = (self.stiff > 0.0) if in_contact_only else slice(None)
+        ke = 0.5 * float(np.sum(self.mass[sel, None] * self.v[sel] ** 2))
         if self.rot:
-            ke += 0.5 * float(np.sum((1.0 / self.inv_I)[:, None] * self.w ** 2))
+            ke += 0.5 * float(np.sum((1.0 / self.inv_I)[sel, None] * self.w[sel] ** 2))
         return ke
 
     def force_ratio(self) -> float:

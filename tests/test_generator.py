@@ -199,6 +199,20 @@ def test_n2000_fast_compression_is_random_close_packed():
     assert z == pytest.approx(6.0, abs=0.10)
 
 
+def test_slow_final_approach_is_near_isostatic():
+    """Default-suite version of the N=2000 check: N=500 (Z noisier, ±0.15), 10x slower final approach.
+
+    The constant-rate run of the same start stays hypostatic (Z − 6 ≈ −0.4, docs/generator.md),
+    so this fails if the final-approach switch or the contact physics regress.
+    """
+    pk = G.generate(500, seed=2, growth_rate=0.02, final_growth_rate=0.002, progress=False)
+    assert pk.info["stop_reason"] == "pressure"
+    assert 0.630 <= pk.phi <= 0.650
+    z, nr = z_nonrattlers(pk)
+    assert z == pytest.approx(6.0, abs=0.15)
+    assert nr < 0.05 * pk.n
+
+
 def test_shipped_n2000_packing_is_random_close_packed(data_small):
     """The same facts for the shipped N=2000 packing (made by the CLI, see data_small/README.md)."""
     pk = hardpack.read(data_small / "ls_n2000_s2.h5")

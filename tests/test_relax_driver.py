@@ -133,3 +133,36 @@ def test_random_start_is_the_scene_default():
     from relax.protocols import starting_packing
     p = starting_packing(sc)
     assert p.n == 1000 and abs(p.packing_fraction - 0.30) < 1e-12
+
+
+# ----------------------------------------------------------------- slow: the full lines
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ls_n1000_s1.h5", "ls_n2000_s2.h5"])
+def test_rcp_line_series(name):
+    """RCP line on the shipped LS packings: Z(0) = 6.0 ± 0.15, Z(1) ≤ 4.7, Z falls with μ, φ spread < 0.01."""
+    path = ROOT / "data_small" / name
+    if not path.is_file():
+        pytest.skip(f"needs data_small/{name}")
+    p = read(path)
+    mus = [0.0, 0.01, 0.1, 1.0, 10.0]
+    runs = [relax.run(RCP, p, mu=mu, progress=False) for mu in mus]
+    Z = np.array([r.info["Z"] for r in runs])
+    phi = np.array([r.packing_fraction for r in runs])
+    assert all(r.info["converged"] for r in runs)
+    assert abs(Z[0] - 6.0) <= 0.15
+    assert Z[mus.index(1.0)] <= 4.7
+    assert np.all(np.diff(Z) < 0.05)          # non-increasing up to the ±0.05 sample noise
+    assert Z[-1] < Z[0] - 1.5
+    assert phi.max() - phi.min() < 0.01
+
+
+@pytest.mark.slow
+def test_rlp_line_series():
+    """RLP line, N = 1000 (scene default): Z and φ fall with μ; at μ ≥ 1 φ ≤ 0.60 and Z ≤ 4.7."""
+    mus = [0.0, 0.1, 1.0]
+    runs = [relax.run(RLP, None, mu=mu, progress=False) for mu in mus]
+    Z = np.array([r.info["Z"] for r in runs])
+    phi = np.array([r.packing_fraction for r in runs])
+    assert all(r.info["converged"] for r in runs)
+    assert np.all(np.diff(Z) < 0) and np.all(np.diff(phi) < 0)
+    assert phi[-1] <= 0.60 and Z[-1] <= 4.7

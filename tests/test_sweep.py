@@ -131,7 +131,7 @@ def test_execute_run_in_process(tmp_path):
 
 
 def test_sweep_writes_every_run_and_the_index(tmp_path, client):
-    cfg = config()
+    cfg = config(relax="sleep = 0.05")  # long enough that both workers get runs
     res = sweep(cfg, tmp_path, client)
     specs = expand_runs(cfg)
     assert res.exit_status == 0 and len(res.rows) == len(specs) == 2 + 12
@@ -349,3 +349,13 @@ def test_smoke_sweep_real_pipeline(tmp_path):
     assert max(phi_rcp) - min(phi_rcp) < 0.02
     assert rows[("rlp", "inf")]["analysis"]["phi"] < rows[("rlp", 0.0)]["analysis"]["phi"] - 0.02
     assert (tmp_path / "report" / "index.html").is_file()
+
+
+def test_existing_scheduler_by_address(tmp_path, client):
+    """`--scheduler tcp://...`: the sweep connects its own client to a running scheduler."""
+    address = client.scheduler.address
+    assert address.startswith("tcp://")
+    res = run_sweep(config(), outdir=tmp_path, scheduler=address, analyzer=None, stream=io.StringIO())
+    assert res.exit_status == 0 and len(res.done) == 14
+    pids = set(client.run(os.getpid).values())
+    assert {int(r["worker"].rsplit(":", 1)[1]) for r in res.rows} <= pids  # ran on that cluster's workers
