@@ -58,17 +58,6 @@ INDEX_COLUMNS = ("id", "kind", "protocol", "n", "seed", "mu", "mu_value", "statu
 
 
 # ------------------------------------------------------------------ runners
-def _resolve_analyze():
-    """``compare.analyze`` (the function), or None while the compare stage lacks it."""
-    import importlib
-
-    try:
-        mod = importlib.import_module("compare.analyze")
-    except ImportError:
-        return None
-    return getattr(mod, "analyze", None)
-
-
 def pipeline_runner(spec: RunSpec):
     """The real pipeline for one run.
 
@@ -105,21 +94,12 @@ def pipeline_runner(spec: RunSpec):
     return relax.run(scene, packing, mu=spec.mu_value, progress=False, **spec.options)
 
 
-def _default_analyzer(packing, **options) -> dict:
-    analyze = _resolve_analyze()
-    if analyze is None:
-        return basic_analysis(packing)
+def default_analyzer(packing, **options) -> dict:
+    """``compare.analyze.analyze(packing, progress=False, **options)``: the index row of a run."""
+    from .analyze import analyze
+
     options.setdefault("progress", False)
     return analyze(packing, **options)
-
-
-def basic_analysis(packing, **options) -> dict:
-    """A minimal row (N, φ and the stage's own μ, Z, converged) when compare.analyze is unavailable."""
-    row = {"N": packing.n, "phi": packing.packing_fraction}
-    for key in ("mu", "protocol", "Z", "converged", "reduced_pressure", "stop_reason"):
-        if key in packing.info:
-            row[key] = packing.info[key]
-    return row
 
 
 def _clean(value):
@@ -521,7 +501,7 @@ def run_sweep(config: SweepConfig | str | os.PathLike, *, outdir=None, resume: b
     else:
         config = dataclasses.replace(config, runner=f"{runner.__module__}:{runner.__qualname__}")
     if analyzer == "default":
-        analyzer = _default_analyzer if config.analysis else None
+        analyzer = default_analyzer if config.analysis else None
     specs = expand_runs(config)
     outdir = Path(outdir if outdir is not None else config.output).resolve()
     (outdir / PACKINGS_DIR).mkdir(parents=True, exist_ok=True)

@@ -18,6 +18,8 @@ pressure_history       list of rows    (time, collisions, φ, p) per window
 params                 dict            generator parameters (provenance)
 wall_time_s            float           seconds spent in ``run`` so far
 stop_reason            str or None     why the last ``run`` stopped
+sigma_start            float           σ at init, in current units ("no_free_volume" test)
+neighbour_capacity     int             neighbour-list slots per particle (grown on overflow)
 =====================  ==============  ==============================================
 """
 

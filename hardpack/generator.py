@@ -353,7 +353,7 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
         True prints a line (collisions/s, φ, p) to stderr every ~2 s; a
         callable gets ``(state, rate)`` instead.
     window_collisions : int, optional
-        Collisions per window (default 20 N, at most 2·10^6).
+        Collisions per window (default 20 N, at least 2·10^4, at most 10^6: ~2 s).
     final_growth_rate : float, optional
         Growth rate once the reduced pressure exceeds ``final_pressure``
         (default: ``growth_rate``).  The contact network is frozen in during
@@ -394,7 +394,7 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
     if max_collisions is not None and (int(max_collisions) != max_collisions or max_collisions < 0):
         raise ValueError(f"max_collisions: expected a non-negative integer, got {max_collisions!r}")
     n = state.n
-    wcoll = int(window_collisions or min(max(20 * n, 20000), 2_000_000))
+    wcoll = int(window_collisions or min(max(20 * n, 20000), 1_000_000))
     t_wall0 = _time.perf_counter()
     wall_before = state.wall_time_s
     last_progress = t_wall0
