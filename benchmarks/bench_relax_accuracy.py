@@ -2,8 +2,8 @@
 
 Runs the RCP-line scene on data_small/ls_n1000_s1.h5 (N = 1000, φ_LS = 0.641) at
 μ = 0.1 and μ = 1 with ``stop.force_tol`` ∈ {1e-1, 1e-2, 1e-3, 1e-4} (at the
-default time-step fraction 0.5) and ``timestep.fraction`` ∈ {0.25, 0.5, 1.0}
-(at force_tol 1e-3).  The reference is force_tol = 1e-5 with fraction 0.25.
+default time-step fraction 0.5) and ``timestep.fraction`` ∈ {0.25, 0.5, 0.75, 1.0}
+(at force_tol 1e-3), each capped at 200 000 steps.  The reference is force_tol = 1e-5 with fraction 0.25.
 Errors are |Z − Z_ref| and |φ − φ_ref|; wall time is the relax.run wall time
 (machine shared with other jobs: see the load average in the JSON).
 
@@ -28,11 +28,14 @@ from hardpack import read  # noqa: E402
 from hardpack.atomic import atomic_path  # noqa: E402
 
 
+MAX_STEPS = 200_000   # a run that has not converged by then is reported as such
+
+
 def one(scene, p, mu, tol, frac):
     sc = scene.with_params(stop__force_tol=tol, timestep__fraction=frac)
     t0 = time.perf_counter()
     c0 = time.process_time()
-    r = relax.run(sc, p, mu=mu, progress=False)
+    r = relax.run(sc, p, mu=mu, progress=False, max_steps=MAX_STEPS)
     return {"mu": mu, "force_tol": tol, "fraction": frac, "Z": r.info["Z"], "phi": r.packing_fraction,
             "steps": r.info["steps"], "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
             "converged": r.info["converged"], "loadavg_1": os.getloadavg()[0]}
@@ -46,14 +49,14 @@ def main() -> int:
         ref = one(scene, p, mu, 1e-5, 0.25)
         ref["reference"] = True
         rows.append(ref)
-        cases = [(t, 0.5) for t in (1e-1, 1e-2, 1e-3, 1e-4)] + [(1e-3, f) for f in (0.25, 1.0)]
+        cases = [(t, 0.5) for t in (1e-1, 1e-2, 1e-3, 1e-4)] + [(1e-3, f) for f in (0.25, 0.75, 1.0)]
         for tol, frac in cases:
             r = one(scene, p, mu, tol, frac)
             r["dZ"] = abs(r["Z"] - ref["Z"])
             r["dphi"] = abs(r["phi"] - ref["phi"])
             rows.append(r)
             print(f"mu={mu:<4} force_tol={tol:<6g} fraction={frac:<5} Z={r['Z']:.4f} |dZ|={r['dZ']:.4f} "
-                  f"phi={r['phi']:.5f} |dphi|={r['dphi']:.2e} steps={r['steps']:>7d} wall={r['wall_s']:6.1f} s "
+                  f"phi={r['phi']:.5f} |dphi|={r['dphi']:.2e} steps={r['steps']:>7d} conv={r['converged']!s:5} wall={r['wall_s']:6.1f} s "
                   f"cpu={r['cpu_s']:6.1f} s", flush=True)
         print(f"mu={mu:<4} reference (force_tol=1e-5, fraction=0.25): Z={ref['Z']:.4f} phi={ref['phi']:.5f} "
               f"steps={ref['steps']} wall={ref['wall_s']:.1f} s", flush=True)

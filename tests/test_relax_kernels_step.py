@@ -186,3 +186,19 @@ def test_stable_at_the_stability_limit(mu, rng):
         tot = e.kinetic_energy_red() + elastic_energy(e)
         assert np.isfinite(tot) and tot < 1.5 * u0
     assert np.all(np.isfinite(e.x))
+
+
+def test_rolling_resistance_torque_closed_form():
+    """Constant-torque rolling resistance: |M_r| = μ_r R* F_n against the relative rolling rate."""
+    delta, mu_r = 1e-3, 0.05
+    e = two_grains(delta, effects=("hertz", "rolling"), effects__rolling__mu_r=mu_r)
+    assert e.w.shape == (2, 3) and e.hist.size == 0       # rolling rotates grains but stores no history
+    e.w[0] = [1e-3, 0, 0]                                 # rolling about x (n = z)
+    e.step(0)
+    m = mu_r * 0.25 * hertz_force(delta)
+    assert_allclose(e.tq[0], [-m, 0, 0], rtol=1e-9)
+    assert_allclose(e.tq[1], [m, 0, 0], rtol=1e-9)
+    # spinning about the normal is not resisted by this model
+    e.w[0] = [0, 0, 1e-3]
+    e.step(0)
+    assert_allclose(e.tq[0], 0.0, atol=1e-15)
