@@ -5,10 +5,13 @@ What a user compares with: running the same runs one after another in a plain Py
 <2 minute CI target of ``sweeps/smoke.toml`` (``--smoke``).
 
     .venv/bin/python benchmarks/bench_sweep.py            # engine overhead only (~1 min)
-    .venv/bin/python benchmarks/bench_sweep.py --smoke    # + the real smoke sweep (~2 min)
+    .venv/bin/python benchmarks/bench_sweep.py --smoke    # + the real smoke sweep (~1 min)
+    .venv/bin/python benchmarks/bench_sweep.py --seeds 4  # + the seeds knob: accuracy vs cost (~2 min)
+    .venv/bin/python benchmarks/bench_sweep.py --single 2000   # + single N=2000 runs (~15 min)
 
 Prints a table and writes ``benchmarks/results/bench_sweep.json`` with the machine
-(``platform``, ``os.cpu_count()``, load average before and after).  Numbers were taken on a
+(``platform``, ``os.cpu_count()``, load average before and after each section); sections not
+run this time keep their earlier results in the file.  Numbers were taken on a
 shared 2-core machine with other work running: read them with the recorded load.
 """
 
@@ -139,10 +142,65 @@ def single_runs(n: int, mus=(0.0, 1.0, 1e6), seed: int = 1) -> list[dict]:
     return rows
 
 
+def seeds_accuracy(n: int = 300, n_seeds: int = 4, mus=(0.0, 1.0), workers: int = 2) -> dict:
+    """The statistical knob of a sweep: the number of seeds.
+
+    Runs a real sweep (both protocols, μ in ``mus``, seeds 1..n_seeds, N = n, no per-run
+    analysis) and tabulates, for the first k seeds, the mean and standard error of φ and of
+    the relaxer's mechanical Z per (protocol, μ) against the core-seconds those runs cost.
+    """
+    import hardpack
+    from compare.sweep import read_index, run_sweep
+    from compare.sweepfile import parse_sweep
+
+    mu_list = ", ".join(repr(float(m)) for m in mus)
+    text = f"""
+[sweep]
+name = "seeds"
+n = [{n}]
+seeds = {list(range(1, n_seeds + 1))}
+mu = [{mu_list}]
+[relax]
+rcp_scene = "{ROOT / 'scenes' / 'rcp-line.toml'}"
+rlp_scene = "{ROOT / 'scenes' / 'rlp-line.toml'}"
+[analysis]
+enabled = false
+report = false
+"""
+    cfg = parse_sweep(text, ROOT / "sweeps" / "_bench_seeds.toml")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = run_sweep(cfg, outdir=Path(tmp) / "seeds", workers=workers, stream=io.StringIO())
+        wall = time.perf_counter() - t0
+        rows = read_index(Path(tmp) / "seeds")
+        values = {}
+        for r in rows:
+            p = hardpack.read(Path(tmp) / "seeds" / r["path"])
+            values[r["id"]] = (p.packing_fraction, p.info.get("Z"), r["wall_s"])
+    table = []
+    for proto in ("rcp", "rlp"):
+        for mu in mus:
+            for k in range(1, n_seeds + 1):
+                ids = [f"{proto}_n{n}_s{s}_mu{format(mu, 'g')}" for s in range(1, k + 1)]
+                phi = np.array([values[i][0] for i in ids])
+                z = np.array([values[i][1] for i in ids])
+                cost = sum(values[i][2] for i in ids)
+                if proto == "rcp":
+                    cost += sum(values[f"ls_n{n}_s{s}"][2] / len(mus) for s in range(1, k + 1))
+                se = (lambda a: float(a.std(ddof=1) / np.sqrt(len(a))) if len(a) > 1 else None)
+                table.append({"protocol": proto, "mu": mu, "seeds": k, "phi_mean": float(phi.mean()),
+                              "phi_stderr": se(phi), "Z_mean": float(z.mean()), "Z_stderr": se(z),
+                              "core_s": cost})
+    return {"n": n, "mus": list(mus), "n_seeds": n_seeds, "sweep_wall_s": wall, "exit_status": res.exit_status,
+            "table": table}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="also time the real smoke sweep")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seeds", type=int, default=None, metavar="K",
+                    help="also measure the seeds knob: a real sweep N=300, mu = 0 and 1, seeds 1..K")
     ap.add_argument("--single", type=int, default=None, metavar="N",
                     help="also time single pipeline runs (LS, RCP and RLP at mu = 0, 1, 1e6) at this N")
     args = ap.parse_args(argv)
@@ -150,31 +208,56 @@ def main(argv=None) -> int:
 
     out = {"benchmark": "bench_sweep", "platform": platform.platform(), "python": sys.version.split()[0],
            "cpu_count": os.cpu_count(), "loadavg_before": os.getloadavg(), "machine": machine()}
-    out["cluster_startup_s"], out["overhead"] = overhead(args.workers)
+    t_load = {}  # section -> load average (1, 5, 15 min) at its start and end
+
+    def section(name, fn):
+        before = os.getloadavg()
+        out[name] = fn()
+        t_load[name] = {"loadavg_before": before, "loadavg_after": os.getloadavg(),
+                        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+    section("overhead", lambda: overhead(args.workers))
+    out["cluster_startup_s"], out["overhead"] = out["overhead"]
     print(f"LocalCluster start-up ({args.workers} worker processes): {out['cluster_startup_s']:.2f} s")
     print(f"{'runs':>5} {'sleep/run':>9} {'serial loop':>11} {'dask sweep':>10} {'ideal':>7} {'overhead/run':>12}")
     for r in out["overhead"]:
         print(f"{r['runs']:5d} {r['sleep_s']:8.2f}s {r['serial_loop_s']:10.2f}s {r['dask_sweep_s']:9.2f}s "
               f"{r['ideal_parallel_s']:6.2f}s {r['overhead_per_run_s']:11.3f}s")
     if args.smoke:
-        out["smoke"] = smoke(args.workers)
+        section("smoke", lambda: smoke(args.workers))
         s = out["smoke"]
         print(f"\nsmoke sweep: {s['wall_s']:.1f} s wall with {s['workers']} workers, exit status {s['exit_status']}")
         for r in s["runs"]:
             phi = f"{r['phi']:.4f}" if r["phi"] is not None else "-"
             z = f"{r['Z']:.3f}" if r["Z"] is not None else "-"
             print(f"  {r['id']:22s} {r['status']:11s} {r['wall_s'] or 0:7.1f} s  phi={phi} Z={z}")
+    if args.seeds:
+        section("seeds", lambda: seeds_accuracy(n_seeds=args.seeds, workers=args.workers))
+        acc = out["seeds"]
+        print(f"\nseeds knob: N={acc['n']}, sweep of {acc['n_seeds']} seeds took {acc['sweep_wall_s']:.1f} s "
+              f"(exit status {acc['exit_status']})")
+        print(f"{'protocol':>8} {'mu':>4} {'seeds':>5} {'phi':>16} {'Z':>14} {'core-s':>7}")
+        for r in acc["table"]:
+            pe = f"±{r['phi_stderr']:.4f}" if r["phi_stderr"] is not None else "       "
+            ze = f"±{r['Z_stderr']:.3f}" if r["Z_stderr"] is not None else "      "
+            print(f"{r['protocol']:>8} {r['mu']:4g} {r['seeds']:5d} {r['phi_mean']:8.4f}{pe} "
+                  f"{r['Z_mean']:7.3f}{ze} {r['core_s']:7.1f}")
     if args.single:
         print(f"\nsingle runs at N={args.single} (one after another, one process):")
-        out["single_runs"] = single_runs(args.single)
+        section("single_runs", lambda: single_runs(args.single))
     out["loadavg_after"] = os.getloadavg()
     print(f"\nmachine: {out['platform']}, {out['cpu_count']} cores, load average before "
           f"{out['loadavg_before'][0]:.2f}, after {out['loadavg_after'][0]:.2f}")
     RESULTS.mkdir(exist_ok=True)
     from hardpack.atomic import atomic_path
 
-    with atomic_path(RESULTS / "bench_sweep.json") as tmp:
-        Path(tmp).write_text(json.dumps(out, indent=2) + "\n")
+    # Sections not measured this time keep their earlier numbers (each with its own load and date).
+    path = RESULTS / "bench_sweep.json"
+    merged = json.loads(path.read_text()) if path.exists() else {}
+    merged.update(out)
+    merged.setdefault("section_load", {}).update(t_load)
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(json.dumps(merged, indent=2) + "\n")
     print(f"wrote {RESULTS / 'bench_sweep.json'}")
     return 0
 

@@ -200,8 +200,10 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
                 outdir: str, *, event_topic: str | None = None) -> dict:
     """Make one run's packing file (runs on a Dask worker).
 
-    The files of the runs it depends on (``spec.inputs``) must exist.  With ``event_topic``, a "start" event ``{"id", "worker"}`` is logged to the
-    scheduler under that topic (the client counts running runs and attempts).
+    The files of the runs it depends on (``spec.inputs``) must exist.  With
+    ``event_topic``, a "start" event ``{"id", "worker", "pid", "time"}`` is logged
+    to the scheduler under that topic (the client counts running runs and attempts).
+    A run whose finished file is already there returns its row without work.
 
     Returns
     -------

@@ -148,6 +148,7 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
             sumfn = 0.0
             ncont = 0
             maxov = 0.0
+            om2 = 0.0
             for i in range(n):
                 xi0 = x[i, 0]
                 xi1 = x[i, 1]
@@ -245,16 +246,12 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                         hm2 = h0 * h0 + h1 * h1 + h2 * h2
                         if hm2 > 0.0:
                             hn = h0 * n0 + h1 * n1 + h2 * n2
-                            h0 -= hn * n0
-                            h1 -= hn * n1
-                            h2 -= hn * n2
-                            hp2 = h0 * h0 + h1 * h1 + h2 * h2
-                            if hp2 > 0.0:
-                                # rescale to the old length: sqrt(hm2/hp2) = 1 + hn²/(2 hp2) + O(hn⁴)
-                                sc = 1.0 + 0.5 * hn * hn / hp2
-                                h0 *= sc
-                                h1 *= sc
-                                h2 *= sc
+                            # project into the tangent plane and restore the length:
+                            # |ξ|²/|ξ_p|² = hm2/(hm2 - hn²), sqrt ≈ 1 + hn²/(2 hm2) to O(hn⁴)
+                            sc = 1.0 + 0.5 * hn * hn / hm2
+                            h0 = (h0 - hn * n0) * sc
+                            h1 = (h1 - hn * n1) * sc
+                            h2 = (h2 - hn * n2) * sc
                         h0 += vt0 * hdt
                         h1 += vt1 * hdt
                         h2 += vt2 * hdt
@@ -334,7 +331,11 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                 f[i, 0] += fa0
                 f[i, 1] += fa1
                 f[i, 2] += fa2
-                stiff[i] += sa
+                # half list: rows > i only touch j > i, so stiff[i] is final here
+                si = stiff[i] + sa
+                stiff[i] = si
+                if si > om2:
+                    om2 = si
                 if ROT:
                     tq[i, 0] += ta0
                     tq[i, 1] += ta1
@@ -369,10 +370,10 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                             nwall += 1
             V = box[0] * box[1] * box[2]
             P = vir / (3.0 * V)
-            om2 = 0.0
-            for i in range(n):
-                if stiff[i] > om2:
-                    om2 = stiff[i]
+            if GRAV:
+                for i in range(n):
+                    if stiff[i] > om2:
+                        om2 = stiff[i]
             stats[S_P] = P
             stats[S_SUMFN] = sumfn
             stats[S_NC] = ncont

@@ -315,7 +315,8 @@ def test_cli_with_its_own_local_cluster(tmp_path, capsys):
 
     path = tmp_path / "s.toml"
     path.write_text(SWEEP.format(relax="fail_mu = 0.1", generator="", retries=0)
-                    .replace("seeds = [1, 2]", "seeds = [1]").replace("report = false", "report = false\nenabled = false"))
+                    .replace("seeds = [1, 2]", "seeds = [1]")
+                    .replace("report = false", "report = false\nenabled = false"))
     out = tmp_path / "out"
     assert main(["sweep", str(path), "-o", str(out), "--workers", "1"]) == 1
     err = capsys.readouterr().err

@@ -116,7 +116,8 @@ def test_generator_keywords_checked_against_hardpack_generate(tmp_path):
                    runner="compare.sweep:pipeline_runner")
     path = tmp_path / "s.toml"
     path.write_text(text)
-    with pytest.raises(SweepFileError, match=r"\[generator\] growth_rte.*not an argument of hardpack.generator.generate"):
+    with pytest.raises(SweepFileError,
+                       match=r"\[generator\] growth_rte.*not an argument of hardpack.generator.generate"):
         load_sweep(path)
     path.write_text(text.replace("growth_rte = 0.1", "seed = 3"))
     with pytest.raises(SweepFileError, match="the sweep sets it per run"):
