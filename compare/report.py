@@ -71,8 +71,21 @@ def plot_phase_diagram(rows, path, h_z: float = theory.H_Z_DEFAULT):
     mu = np.array([np.nan if r.get("mu") is None else float(r["mu"]) for r in rows])
     has = np.isfinite(mu)
     if has.any():
-        sc = ax.scatter(Z[has], phi[has], c=mu[has], cmap="viridis", edgecolor="k", zorder=5, s=40)
-        fig.colorbar(sc, ax=ax, label="friction μ")
+        # μ spans decades (0, 1e-3 ... 1e6 for "∞"): colour by log10 μ, with μ = 0 drawn a
+        # decade below the smallest positive μ (and said so on the colour bar).
+        positive = mu[has & (mu > 0)]
+        floor = positive.min() / 10.0 if positive.size else 1e-3
+        cval = np.log10(np.where(mu > 0, mu, floor))
+        vmin, vmax = float(np.nanmin(cval[has])), float(np.nanmax(cval[has]))
+        protocol = np.array([str(r.get("protocol") or "") for r in rows])
+        sc = None
+        for name, marker in (("rcp", "o"), ("rlp", "^"), ("", "D")):
+            sel = has & ((protocol == name) if name else ~np.isin(protocol, ["rcp", "rlp"]))
+            if sel.any():
+                sc = ax.scatter(Z[sel], phi[sel], c=cval[sel], vmin=vmin, vmax=vmax + (vmin == vmax),
+                                cmap="viridis", marker=marker, edgecolor="k", zorder=5, s=40,
+                                label={"rcp": "RCP-line runs", "rlp": "RLP-line runs"}.get(name, "other runs"))
+        fig.colorbar(sc, ax=ax, label=f"log10 μ  (μ = 0 drawn at {np.log10(floor):g})")
     if (~has).any():
         ax.scatter(Z[~has], phi[~has], c="grey", marker="s", edgecolor="k", zorder=5, s=40, label="no μ (hard spheres)")
     ax.set_xlabel("mechanical coordination Z")
@@ -106,24 +119,44 @@ def plot_gz(curves, path):
 
 
 def plot_coordination_mu(rows, path):
-    """z and Z versus μ (or versus packing index when no μ is known)."""
+    """z and Z versus μ, one line per protocol (or versus packing index when no μ is known).
+
+    μ spans decades and includes 0, so the axis is symmetric-log with its linear
+    part below the smallest positive μ; runs without μ (hard spheres) are left out
+    of a μ plot, and a plot with no μ at all falls back to the packing index.
+    """
     fig = _figure()
     ax = fig.add_subplot()
     mu = np.array([np.nan if r.get("mu") is None else float(r["mu"]) for r in rows])
-    x = mu if np.isfinite(mu).any() else np.arange(len(rows), dtype=float)
-    order = np.argsort(x)
-    ax.plot(x[order], np.array([r["z"] for r in rows])[order], "o-", label="z = g_z(0.04)")
-    ax.plot(x[order], np.array([r["Z"] for r in rows])[order], "s-", label="Z (mechanical)")
-    ax.plot(x[order], np.array([r["Z_gz0"] for r in rows])[order], "^:", label="g_z(0)")
+    known = np.isfinite(mu)
+    protocol = np.array([str(r.get("protocol") or "other") for r in rows])
+    if known.any():
+        groups = [(name, known & (protocol == name)) for name in sorted(set(protocol[known]))]
+        x = mu
+    else:
+        groups = [("", np.ones(len(rows), bool))]
+        x = np.arange(len(rows), dtype=float)
+    styles = {"rcp": "-", "rlp": "--"}
+    for name, sel in groups:
+        idx = np.flatnonzero(sel)[np.argsort(x[sel], kind="stable")]
+        tag = {"rcp": "RCP line", "rlp": "RLP line"}.get(name, name)
+        tag = f" ({tag})" if tag else ""
+        ls = styles.get(name, "-")
+        for key, marker, color, what in (("z", "o", "C0", "z = g_z(0.04)"), ("Z", "s", "C1", "Z (mechanical)"),
+                                         ("Z_gz0", "^", "C2", "g_z(0)")):
+            ax.plot(x[idx], np.array([rows[k][key] for k in idx], float), marker=marker, ls=ls, color=color,
+                    label=what + tag, ms=5, mfc="white" if name == "rlp" else color)
     ax.axhline(6, color="grey", lw=0.8)
     ax.axhline(4, color="grey", lw=0.8)
-    if np.isfinite(mu).any():
-        ax.set_xscale("symlog", linthresh=1e-2)
-        ax.set_xlabel("friction μ")
+    if known.any():
+        positive = mu[known & (mu > 0)]
+        ax.set_xscale("symlog", linthresh=float(positive.min()) if positive.size else 1e-2)
+        ax.set_xlim(left=0.0)
+        ax.set_xlabel("friction μ (symmetric log axis; μ = 0 at the left edge)")
     else:
         ax.set_xlabel("packing (no μ recorded)")
     ax.set_ylabel("coordination")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=6, ncol=2)
     return _save(fig, path)
 
 
