@@ -104,8 +104,8 @@ def _info_dict(packing) -> dict:
         out["Z_gap1e-9"] = z
         out["rattlers_gap1e-9"] = int(ratt.sum())
         out["min_gap_relative"] = float(gap.min()) if gap.size else None
-    except ValueError:
-        pass
+    except ValueError as exc:  # box smaller than twice the search radius: say so, do not guess
+        out["Z_gap1e-9"] = f"not computed ({exc})"
     return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in out.items()}
 
 

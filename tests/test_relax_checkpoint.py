@@ -39,7 +39,6 @@ def _scene(tmp_path):
     return p
 
 
-@pytest.mark.skipif(not LS.is_file(), reason="needs data_small/ls_n1000_s1.h5")
 def test_interrupted_run_continues_exactly(tmp_path):
     """Stopping after k steps and resuming from the checkpoint gives the uninterrupted result."""
     sc = _scene(tmp_path)
@@ -61,7 +60,6 @@ def part_ck(tmp_path, sc):
     return ck
 
 
-@pytest.mark.skipif(not LS.is_file(), reason="needs data_small/ls_n1000_s1.h5")
 def test_killed_process_resumes_to_same_state(tmp_path):
     """SIGKILL a `python -m relax` run after its first checkpoint; --resume reaches the same Z and φ."""
     sc = _scene(tmp_path)

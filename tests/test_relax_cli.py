@@ -28,7 +28,6 @@ def test_output_name_pattern():
     assert output_name(s, 10.0) == Path("rcp-line_mu10.h5")
 
 
-@pytest.mark.skipif(not LS.is_file(), reason="needs data_small/ls_n1000_s1.h5")
 def test_series_and_exit_status(tmp_path):
     exe = Path(sys.executable).parent / "coordinon"
     r = subprocess.run([str(exe), "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "0.5", "--input", str(LS),

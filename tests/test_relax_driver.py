@@ -140,10 +140,7 @@ def test_random_start_is_the_scene_default():
 @pytest.mark.parametrize("name", ["ls_n1000_s1.h5", "ls_n2000_s2.h5"])
 def test_rcp_line_series(name):
     """RCP line on the shipped LS packings: Z(0) = 6.0 ± 0.15, Z(1) ≤ 4.7, Z falls with μ, φ spread < 0.01."""
-    path = ROOT / "data_small" / name
-    if not path.is_file():
-        pytest.skip(f"needs data_small/{name}")
-    p = read(path)
+    p = read(ROOT / "data_small" / name)
     mus = [0.0, 0.01, 0.1, 1.0, 10.0]
     runs = [relax.run(RCP, p, mu=mu, progress=False) for mu in mus]
     Z = np.array([r.info["Z"] for r in runs])

@@ -110,7 +110,6 @@ def test_default_runner_needs_existing_scenes(tmp_path):
 
 
 def test_generator_keywords_checked_against_hardpack_generate(tmp_path):
-    pytest.importorskip("hardpack.generator")
     scene = ROOT / "scenes" / "rcp-line.toml"
     text = minimal(f"protocols = ['rcp']\n[relax]\nrcp_scene = '{scene}'\n[generator]\ngrowth_rte = 0.1",
                    runner="compare.sweep:pipeline_runner")
@@ -125,7 +124,6 @@ def test_generator_keywords_checked_against_hardpack_generate(tmp_path):
 
 
 def test_scenes_are_read_with_relax(tmp_path):
-    pytest.importorskip("relax")
     rcp, rlp = ROOT / "scenes" / "rcp-line.toml", ROOT / "scenes" / "rlp-line.toml"
     path = tmp_path / "s.toml"
     base = minimal("[relax]\nrcp_scene = '{}'\nrlp_scene = '{}'", runner="compare.sweep:pipeline_runner")
@@ -194,11 +192,9 @@ def test_keys_follow_settings(tmp_path):
     assert k1["rlp_n100_s1_mu0"] != k2["rlp_n100_s1_mu0"] and k1["rcp_n100_s1_mu0"] == k2["rcp_n100_s1_mu0"]
 
 
-@pytest.mark.parametrize("name", ["paper.toml", "smoke.toml"])
+@pytest.mark.parametrize("name", ["paper.toml", "paper-small.toml", "smoke.toml"])
 def test_shipped_sweep_files_parse(name):
     path = ROOT / "sweeps" / name
-    if not path.exists():
-        pytest.skip(f"{path} not written yet")
     cfg = load_sweep(path, check_targets=False)
     assert set(cfg.protocols) == {"rcp", "rlp"}
     if name == "paper.toml":
