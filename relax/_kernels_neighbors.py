@@ -31,6 +31,41 @@ def wrap_into(x, box, periodic, out):
             out[i, d] = v
 
 
+@njit(**JIT, inline="always")
+def _add_if_near(i, j, x, R, box, periodic, skin, nbj, nbs, k):
+    """List pair (i, j) as entry ``k`` if closer than ``R_i + R_j + skin``; return the new count.
+
+    The minimum-image shift of j is stored with the entry.  Entries beyond the
+    buffer capacity are counted but not written (the caller grows the buffers).
+    """
+    d2 = 0.0
+    s0 = 0
+    s1 = 0
+    s2 = 0
+    for d in range(3):
+        dd = x[j, d] - x[i, d]
+        s = 0
+        if periodic[d]:
+            s = -int(np.round(dd / box[d]))
+            dd += s * box[d]
+        d2 += dd * dd
+        if d == 0:
+            s0 = s
+        elif d == 1:
+            s1 = s
+        else:
+            s2 = s
+    c = R[i] + R[j] + skin
+    if d2 < c * c:
+        if k < nbj.shape[0]:
+            nbj[k] = j
+            nbs[k, 0] = s0
+            nbs[k, 1] = s1
+            nbs[k, 2] = s2
+        k += 1
+    return k
+
+
 @njit(**JIT)
 def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
     """Fill a half neighbour list.
@@ -53,7 +88,6 @@ def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
         incomplete and the caller must grow the buffers and call again.
     """
     n = x.shape[0]
-    cap = nbj.shape[0]
     rmax = 0.0
     for i in range(n):
         if R[i] > rmax:
@@ -70,31 +104,7 @@ def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
         for i in range(n):
             start[i] = k
             for j in range(i + 1, n):
-                d2 = 0.0
-                s0 = 0
-                s1 = 0
-                s2 = 0
-                for d in range(3):
-                    dd = x[j, d] - x[i, d]
-                    s = 0
-                    if periodic[d]:
-                        s = -int(np.round(dd / box[d]))
-                        dd += s * box[d]
-                    d2 += dd * dd
-                    if d == 0:
-                        s0 = s
-                    elif d == 1:
-                        s1 = s
-                    else:
-                        s2 = s
-                c = R[i] + R[j] + skin
-                if d2 < c * c:
-                    if k < cap:
-                        nbj[k] = j
-                        nbs[k, 0] = s0
-                        nbs[k, 1] = s1
-                        nbs[k, 2] = s2
-                    k += 1
+                k = _add_if_near(i, j, x, R, box, periodic, skin, nbj, nbs, k)
         start[n] = k
         return k
     ncell = nc[0] * nc[1] * nc[2]
@@ -137,31 +147,7 @@ def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
                     j = head[(ca * nc[1] + cb) * nc[2] + ce]
                     while j >= 0:
                         if j > i:
-                            d2 = 0.0
-                            s0 = 0
-                            s1 = 0
-                            s2 = 0
-                            for d in range(3):
-                                dd = x[j, d] - x[i, d]
-                                s = 0
-                                if periodic[d]:
-                                    s = -int(np.round(dd / box[d]))
-                                    dd += s * box[d]
-                                d2 += dd * dd
-                                if d == 0:
-                                    s0 = s
-                                elif d == 1:
-                                    s1 = s
-                                else:
-                                    s2 = s
-                            c = R[i] + R[j] + skin
-                            if d2 < c * c:
-                                if k < cap:
-                                    nbj[k] = j
-                                    nbs[k, 0] = s0
-                                    nbs[k, 1] = s1
-                                    nbs[k, 2] = s2
-                                k += 1
+                            k = _add_if_near(i, j, x, R, box, periodic, skin, nbj, nbs, k)
                         j = nxt[j]
     start[n] = k
     return k
