@@ -326,9 +326,10 @@ def test_cli_with_its_own_local_cluster(tmp_path, capsys):
     assert "--resume" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def test_smoke_sweep_real_pipeline(tmp_path):
-    """sweeps/smoke.toml end to end (LS → relax on both lines → compare.analyze → report), ~1–2 min.
+    """sweeps/smoke.toml end to end (LS → relax on both lines → compare.analyze → report), ~1 min.
+
+    This is the README's main job, so it runs in the default suite (43 s on the 2-core machine).
 
     Physical facts the sweep must reproduce even at N = 300: friction lowers the mechanical
     coordination on both lines (Z(0) ≈ 6 isostatic, Z(∞) → 4), the RCP line keeps φ near the LS
