@@ -8,6 +8,19 @@ from numba import njit
 from hardpack._numba import JIT
 
 
+@njit(**JIT, inline="always")
+def _overlaps(j, placed, out, p, R, box, periodic):
+    """True if placed sphere j overlaps the candidate centre ``p`` of sphere ``placed`` (minimum image)."""
+    d2 = 0.0
+    for d in range(3):
+        dd = out[j, d] - p[d]
+        if periodic[d]:
+            dd -= box[d] * np.round(dd / box[d])
+        d2 += dd * dd
+    s = R[j] + R[placed]
+    return d2 < s * s
+
+
 @njit(**JIT)
 def rsa_fill(R, box, periodic, zlo, zhi, seed, max_attempts, out):
     """Random sequential addition of spheres of radii ``R`` (placed largest first by the caller).
@@ -68,14 +81,7 @@ def rsa_fill(R, box, periodic, zlo, zhi, seed, max_attempts, out):
                     ce %= nc[2]
                     j = head[(ca * nc[1] + cb) * nc[2] + ce]
                     while j >= 0:
-                        d2 = 0.0
-                        for d in range(3):
-                            dd = out[j, d] - p[d]
-                            if periodic[d]:
-                                dd -= box[d] * np.round(dd / box[d])
-                            d2 += dd * dd
-                        s = R[j] + R[placed]
-                        if d2 < s * s:
+                        if _overlaps(j, placed, out, p, R, box, periodic):
                             ok = False
                             break
                         j = nxt[j]
@@ -85,14 +91,7 @@ def rsa_fill(R, box, periodic, zlo, zhi, seed, max_attempts, out):
             # tiny boxes: brute force over everything placed
             ok = True
             for j in range(placed):
-                d2 = 0.0
-                for d in range(3):
-                    dd = out[j, d] - p[d]
-                    if periodic[d]:
-                        dd -= box[d] * np.round(dd / box[d])
-                    d2 += dd * dd
-                s = R[j] + R[placed]
-                if d2 < s * s:
+                if _overlaps(j, placed, out, p, R, box, periodic):
                     ok = False
                     break
         if ok:
