@@ -77,22 +77,22 @@ def cell_remove(i, head, nxt, prv, cell_of):
 
 
 @njit(**JIT)
-def shells_overlap(i, j, sx, sy, sz, c, rs, box):
-    """Whether shell j seen at image s from i overlaps shell i.
+def shells_overlap(i, j, ox, oy, oz, ci0, ci1, ci2, cj0, cj1, cj2, ri, rj):
+    """Whether shell j, seen shifted by the image offset (ox, oy, oz) from i, overlaps shell i.
 
     Computed in a canonical order (lower index first) so that the answer for
-    (i, j, s) and (j, i, −s) is bit-for-bit the same: lists stay symmetric.
+    (i, j, s) and (j, i, -s) is bit-for-bit the same: lists stay symmetric.
     """
     if i <= j:
-        dx = c[j, 0] + sx * box[0] - c[i, 0]
-        dy = c[j, 1] + sy * box[1] - c[i, 1]
-        dz = c[j, 2] + sz * box[2] - c[i, 2]
-        cut = rs[i] + rs[j]
+        dx = cj0 + ox - ci0
+        dy = cj1 + oy - ci1
+        dz = cj2 + oz - ci2
+        cut = ri + rj
     else:
-        dx = c[i, 0] - sx * box[0] - c[j, 0]
-        dy = c[i, 1] - sy * box[1] - c[j, 1]
-        dz = c[i, 2] - sz * box[2] - c[j, 2]
-        cut = rs[j] + rs[i]
+        dx = ci0 - ox - cj0
+        dy = ci1 - oy - cj1
+        dz = ci2 - oz - cj2
+        cut = rj + ri
     return dx * dx + dy * dy + dz * dz < cut * cut
 
 
@@ -142,9 +142,13 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
                     elif z >= nc[2]:
                         z -= nc[2]
                         sz = 1
+                    ox = sx * box[0]
+                    oy = sy * box[1]
+                    oz = sz * box[2]
                     j = head[(x * nc[1] + y) * nc[2] + z]
                     while j >= 0:
-                        if j != i and shells_overlap(i, j, sx, sy, sz, c, rs, box):
+                        if j != i and shells_overlap(i, j, ox, oy, oz, c[i, 0], c[i, 1], c[i, 2],
+                                                     c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
                             if m >= cap:
                                 return -1
                             out_j[m] = j
@@ -161,7 +165,8 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
                     for sz in range(-nimg[2], nimg[2] + 1):
                         if j == i and sx == 0 and sy == 0 and sz == 0:
                             continue
-                        if shells_overlap(i, j, sx, sy, sz, c, rs, box):
+                        if shells_overlap(i, j, sx * box[0], sy * box[1], sz * box[2], c[i, 0], c[i, 1],
+                                          c[i, 2], c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
                             if m >= cap:
                                 return -1
                             out_j[m] = j

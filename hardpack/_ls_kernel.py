@@ -14,6 +14,15 @@ collisions so that x(t) is continuous).  Windows are short (near jamming a
 window lasts ~1e-10 time units) and the time origin is reset at each one, so
 ``v t`` stays small and no precision is lost.
 
+Each particle holds one pending event (Smallenburg's "single event" scheme):
+a collision with one neighbour, the escape from its neighbour shell, or, at
+the start of a window, "predict" (no event known yet).  After any event the
+next events of the particles involved are predicted at one place in the loop
+and moved in the calendar; a collision predicted with a partner that has
+changed course since (its collision counter moved) is stale and is predicted
+again when it comes up.  The hot loop calls no function that takes arrays
+except the calendar update: such calls cost more than the arithmetic here.
+
 Status codes returned by :func:`run_window`:
 0 the end time was reached, 1 the collision budget was used up,
 2 a neighbour list overflowed (grow ``cap`` and repeat the window from the
@@ -30,7 +39,7 @@ from numba import njit
 from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, list_append,
                         list_remove_all)
 from ._ls_collide import escape_time, pair_time
-from ._ls_events import heap_build, heap_update
+from ._ls_events import heap_update
 from ._numba import JIT
 
 OK_TIME = 0
@@ -38,66 +47,10 @@ OK_COLLISIONS = 1
 OVERFLOW = 2
 SELF_CONTACT = 3
 
+INF = math.inf
+EV_PREDICT = 0
 EV_COLLISION = 1
 EV_ESCAPE = 2
-
-
-@njit(**JIT)
-def _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc):
-    """Earliest event of particle i at time t.
-
-    ``P[k] = (x0, y0, z0, a, vx, vy, vz, rs)``: the position extrapolated to
-    the window's time origin (x(t) = x0 + v t), the relative diameter, the
-    velocity and the shell radius, one cache line per particle.
-    """
-    sig = sigma0 + gamma * t
-    ai = P[i, 3]
-    vi0 = P[i, 4]
-    vi1 = P[i, 5]
-    vi2 = P[i, 6]
-    xi0 = P[i, 0] + vi0 * t
-    xi1 = P[i, 1] + vi1 * t
-    xi2 = P[i, 2] + vi2 * t
-    Ri = 0.5 * ai * sig
-    gi = 0.5 * ai * gamma
-    best = escape_time(xi0 - c[i, 0], xi1 - c[i, 1], xi2 - c[i, 2], vi0, vi1, vi2, P[i, 7] - Ri, gi)
-    kbest = -1
-    L0 = box[0]
-    L1 = box[1]
-    L2 = box[2]
-    for k in range(nb_n[i]):
-        j = nb_j[i, k]
-        dvx = P[j, 4] - vi0
-        dvy = P[j, 5] - vi1
-        dvz = P[j, 6] - vi2
-        dx = P[j, 0] + P[j, 4] * t + nb_s[i, k, 0] * L0 - xi0
-        dy = P[j, 1] + P[j, 5] * t + nb_s[i, k, 1] * L1 - xi1
-        dz = P[j, 2] + P[j, 6] * t + nb_s[i, k, 2] * L2 - xi2
-        hs = 0.5 * (ai + P[j, 3])
-        g = hs * gamma
-        S = hs * sig
-        B = dx * dvx + dy * dvy + dz * dvz - S * g
-        A = dvx * dvx + dvy * dvy + dvz * dvz - g * g
-        if B >= 0.0 and A >= 0.0:
-            C = dx * dx + dy * dy + dz * dz - S * S
-            if C > 0.0:
-                continue
-        tau = pair_time(dx, dy, dz, dvx, dvy, dvz, S, g)
-        if tau < best:
-            best = tau
-            kbest = k
-    if kbest >= 0:
-        j = nb_j[i, kbest]
-        ev_type[i] = EV_COLLISION
-        ev_p[i] = j
-        ev_s[i, 0] = nb_s[i, kbest, 0]
-        ev_s[i, 1] = nb_s[i, kbest, 1]
-        ev_s[i, 2] = nb_s[i, kbest, 2]
-        ev_pc[i] = cnt[j]
-    else:
-        ev_type[i] = EV_ESCAPE
-        ev_p[i] = -1
-    ev_t[i] = t + best
 
 
 @njit(**JIT)
@@ -181,7 +134,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     L1 = box[1]
     L2 = box[2]
 
-    # ---- build shells, cells, lists and events at t = 0
+    # ---- build shells, cells and lists at t = 0; every particle starts with a
+    # "predict" event at t = 0, so the one prediction site below serves all.
     for i in range(n):
         _wrap(i, x, box)
         for d in range(3):
@@ -198,9 +152,10 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         if m < 0:
             return OVERFLOW, 0.0, 0, 0, 0, 0.0
         nb_n[i] = m
-    for i in range(n):
-        _predict(i, 0.0, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
-    heap_build(heap, where, ev_t)
+        ev_t[i] = 0.0
+        ev_type[i] = EV_PREDICT
+        heap[i] = i
+        where[i] = i
 
     ncoll = 0
     nesc = 0
@@ -219,73 +174,71 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             status = OK_COLLISIONS
             break
         t = te
-        if ev_type[i] == EV_COLLISION:
+        npred = 1
+        j = -1
+        et = ev_type[i]
+        if et == EV_COLLISION:
             j = ev_p[i]
             if cnt[j] != ev_pc[i]:
-                # partner changed course since the prediction: predict again
-                nstale += 1
-                _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
-                heap_update(heap, where, ev_t, i)
-                continue
-            if j == i:
+                nstale += 1          # partner changed course since the prediction
+                j = -1
+            elif j == i:
                 status = SELF_CONTACT
                 break
-            xi0 = P[i, 0] + P[i, 4] * t
-            xi1 = P[i, 1] + P[i, 5] * t
-            xi2 = P[i, 2] + P[i, 6] * t
-            xj0 = P[j, 0] + P[j, 4] * t
-            xj1 = P[j, 1] + P[j, 5] * t
-            xj2 = P[j, 2] + P[j, 6] * t
-            dx = xj0 + ev_s[i, 0] * L0 - xi0
-            dy = xj1 + ev_s[i, 1] * L1 - xi1
-            dz = xj2 + ev_s[i, 2] * L2 - xi2
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-            nx = dx / r
-            ny = dy / r
-            nz = dz / r
-            un = (P[j, 4] - P[i, 4]) * nx + (P[j, 5] - P[i, 5]) * ny + (P[j, 6] - P[i, 6]) * nz
-            hs = 0.5 * (P[i, 3] + P[j, 3])
-            g = hs * gamma
-            S = hs * (sigma0 + gamma * t)
-            # Reflect the normal velocity in the frame of the growing surfaces:
-            # u_n' = 2 g − u_n, so the pair separates at g − u_n > 0 faster than it grows.
-            # A pair overlapping by round-off (r < S) must separate at least at g S / r
-            # so that its overlap shrinks; the floor guarantees that.
-            un_new = 2.0 * g - un
-            floor = g * (S / r) * (1.0 + 1e-10) + 1e-300
-            if un_new < floor:
-                un_new = floor
-            dl = un_new - un
-            if dl > 0.0:
-                h = 0.5 * dl
-                P[i, 4] -= h * nx
-                P[i, 5] -= h * ny
-                P[i, 6] -= h * nz
-                P[j, 4] += h * nx
-                P[j, 5] += h * ny
-                P[j, 6] += h * nz
-                # keep x(t) = x0 + v t continuous
-                P[i, 0] = xi0 - P[i, 4] * t
-                P[i, 1] = xi1 - P[i, 5] * t
-                P[i, 2] = xi2 - P[i, 6] * t
-                P[j, 0] = xj0 - P[j, 4] * t
-                P[j, 1] = xj1 - P[j, 5] * t
-                P[j, 2] = xj2 - P[j, 6] * t
-                virial += r * h
-                ncoll += 1
-            cnt[i] += 1
-            cnt[j] += 1
-            _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
-            heap_update(heap, where, ev_t, i)
-            _predict(j, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
-            heap_update(heap, where, ev_t, j)
-        else:
+            else:
+                npred = 2
+                xi0 = P[i, 0] + P[i, 4] * t
+                xi1 = P[i, 1] + P[i, 5] * t
+                xi2 = P[i, 2] + P[i, 6] * t
+                xj0 = P[j, 0] + P[j, 4] * t
+                xj1 = P[j, 1] + P[j, 5] * t
+                xj2 = P[j, 2] + P[j, 6] * t
+                dx = xj0 + ev_s[i, 0] * L0 - xi0
+                dy = xj1 + ev_s[i, 1] * L1 - xi1
+                dz = xj2 + ev_s[i, 2] * L2 - xi2
+                r = math.sqrt(dx * dx + dy * dy + dz * dz)
+                nx = dx / r
+                ny = dy / r
+                nz = dz / r
+                un = (P[j, 4] - P[i, 4]) * nx + (P[j, 5] - P[i, 5]) * ny + (P[j, 6] - P[i, 6]) * nz
+                hs = 0.5 * (P[i, 3] + P[j, 3])
+                g = hs * gamma
+                S = hs * (sigma0 + gamma * t)
+                # Reflect the normal velocity in the frame of the growing surfaces:
+                # u_n' = 2 g − u_n, so the pair separates at g − u_n > 0 faster than it grows.
+                # A pair overlapping by round-off (r < S) must separate at least at g S / r
+                # so that its overlap shrinks; the floor guarantees that.
+                un_new = 2.0 * g - un
+                floor = g * (S / r) * (1.0 + 1e-10) + 1e-300
+                if un_new < floor:
+                    un_new = floor
+                dl = un_new - un
+                if dl > 0.0:
+                    h = 0.5 * dl
+                    P[i, 4] -= h * nx
+                    P[i, 5] -= h * ny
+                    P[i, 6] -= h * nz
+                    P[j, 4] += h * nx
+                    P[j, 5] += h * ny
+                    P[j, 6] += h * nz
+                    # keep x(t) = x0 + v t continuous
+                    P[i, 0] = xi0 - P[i, 4] * t
+                    P[i, 1] = xi1 - P[i, 5] * t
+                    P[i, 2] = xi2 - P[i, 6] * t
+                    P[j, 0] = xj0 - P[j, 4] * t
+                    P[j, 1] = xj1 - P[j, 5] * t
+                    P[j, 2] = xj2 - P[j, 6] * t
+                    virial += r * h
+                    ncoll += 1
+                cnt[i] += 1
+                cnt[j] += 1
+        elif et == EV_ESCAPE:
             # shell escape: rebuild i's shell at its current position
             nesc += 1
             for k in range(nb_n[i]):
-                j = nb_j[i, k]
-                if j != i:
-                    list_remove_all(j, i, nb_j, nb_s, nb_n)
+                jj = nb_j[i, k]
+                if jj != i:
+                    list_remove_all(jj, i, nb_j, nb_s, nb_n)
             nb_n[i] = 0
             for d in range(3):
                 L = box[d]
@@ -305,18 +258,71 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             if m < 0:
                 return OVERFLOW, t, ncoll, nesc, nstale, virial
             for k in range(m):
-                j = tmp_j[k]
-                nb_j[i, k] = j
+                jj = tmp_j[k]
+                nb_j[i, k] = jj
                 nb_s[i, k, 0] = tmp_s[k, 0]
                 nb_s[i, k, 1] = tmp_s[k, 1]
                 nb_s[i, k, 2] = tmp_s[k, 2]
-                if j != i:
-                    if not list_append(j, i, -tmp_s[k, 0], -tmp_s[k, 1], -tmp_s[k, 2], nb_j, nb_s, nb_n):
+                if jj != i:
+                    if not list_append(jj, i, -tmp_s[k, 0], -tmp_s[k, 1], -tmp_s[k, 2], nb_j, nb_s, nb_n):
                         return OVERFLOW, t, ncoll, nesc, nstale, virial
             nb_n[i] = m
             cnt[i] += 1
-            _predict(i, t, P, box, sigma0, gamma, c, nb_j, nb_s, nb_n, cnt, ev_t, ev_type, ev_p, ev_s, ev_pc)
-            heap_update(heap, where, ev_t, i)
+
+        # ---- predict the next event of i (and of j after a collision), the one
+        # prediction site of the kernel, and move it in the calendar
+        sig = sigma0 + gamma * t
+        for q in range(npred):
+            p = i if q == 0 else j
+            ap = P[p, 3]
+            vp0 = P[p, 4]
+            vp1 = P[p, 5]
+            vp2 = P[p, 6]
+            xp0 = P[p, 0] + vp0 * t
+            xp1 = P[p, 1] + vp1 * t
+            xp2 = P[p, 2] + vp2 * t
+            best = escape_time(xp0 - c[p, 0], xp1 - c[p, 1], xp2 - c[p, 2], vp0, vp1, vp2,
+                               P[p, 7] - 0.5 * ap * sig, 0.5 * ap * gamma)
+            kbest = -1
+            for k in range(nb_n[p]):
+                jj = nb_j[p, k]
+                dvx = P[jj, 4] - vp0
+                dvy = P[jj, 5] - vp1
+                dvz = P[jj, 6] - vp2
+                dx = P[jj, 0] + P[jj, 4] * t + nb_s[p, k, 0] * L0 - xp0
+                dy = P[jj, 1] + P[jj, 5] * t + nb_s[p, k, 1] * L1 - xp1
+                dz = P[jj, 2] + P[jj, 6] * t + nb_s[p, k, 2] * L2 - xp2
+                hs = 0.5 * (ap + P[jj, 3])
+                g = hs * gamma
+                S = hs * sig
+                C = dx * dx + dy * dy + dz * dz - S * S
+                B = dx * dvx + dy * dvy + dz * dvz - S * g
+                A = dvx * dvx + dvy * dvy + dvz * dvz - g * g
+                if C > 0.0:
+                    # pair_time for a separated pair, bit for bit, with the "never meet"
+                    # test as a select instead of an early exit (it is a coin toss)
+                    disc = B * B - A * C
+                    tau = C / (math.sqrt(max(disc, 0.0)) - B)
+                    if not ((disc >= 0.0) & ((B < 0.0) | (A < 0.0))):
+                        tau = INF
+                else:
+                    tau = pair_time(dx, dy, dz, dvx, dvy, dvz, S, g)
+                if tau < best:
+                    best = tau
+                    kbest = k
+            if kbest >= 0:
+                jj = nb_j[p, kbest]
+                ev_type[p] = EV_COLLISION
+                ev_p[p] = jj
+                ev_s[p, 0] = nb_s[p, kbest, 0]
+                ev_s[p, 1] = nb_s[p, kbest, 1]
+                ev_s[p, 2] = nb_s[p, kbest, 2]
+                ev_pc[p] = cnt[jj]
+            else:
+                ev_type[p] = EV_ESCAPE
+                ev_p[p] = -1
+            ev_t[p] = t + best
+            heap_update(heap, where, ev_t, p)
 
     for i in range(n):
         for d in range(3):
