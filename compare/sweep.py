@@ -20,7 +20,8 @@ exceptions are retried ``retries`` times.
 The work of a run is an injectable *runner* ``runner(spec: RunSpec) -> Packing``;
 the default :func:`pipeline_runner` is the real pipeline
 (``hardpack.generate`` → ``relax.run``), followed by ``compare.analyze`` for
-the index row.
+the index row.  With ``[generator] packing`` the LS run copies that file
+(:func:`copy_packing`) instead of calling the runner.
 """
 
 from __future__ import annotations
@@ -92,6 +93,50 @@ def pipeline_runner(spec: RunSpec):
         scene = dataclasses.replace(scene, n=spec.n, seed=spec.seed, input_packing=None)
         packing = None
     return relax.run(scene, packing, mu=spec.mu_value, progress=False, **spec.options)
+
+
+def copy_packing(spec: RunSpec):
+    """The LS packing of a sweep with ``[generator] packing``: the shipped file, read and checked.
+
+    Runs on the worker instead of the runner; :func:`execute_run` then writes
+    the packing (atomically, :meth:`hardpack.Packing.write`) as the run's
+    output file, with the sweep provenance.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        An ``ls`` run with ``source`` set.
+
+    Returns
+    -------
+    hardpack.Packing
+        The file's packing; ``info`` gains ``sweep_copied_from`` (the file's path)
+        and ``sweep_copied_sha256`` (its content hash, as in the run key).
+
+    Raises
+    ------
+    ValueError
+        The file holds another number of particles than the sweep's N, or its
+        content changed after the sweep was started (the run key would be stale).
+    """
+    import hardpack
+
+    from .sweepfile import _file_hash
+
+    digest = _file_hash(spec.source)
+    if digest is None:
+        raise FileNotFoundError(f"[generator] packing: {spec.source!r} does not exist (any more) on worker "
+                                f"{socket.gethostname()}; the file must be on a file system every worker reads")
+    if spec.source_hash is not None and digest != spec.source_hash:
+        raise ValueError(f"[generator] packing: {spec.source!r} changed after the sweep was started "
+                         f"(content hash {digest}, expected {spec.source_hash}); start the sweep again")
+    packing = hardpack.read(spec.source)
+    if packing.n != spec.n:
+        raise ValueError(f"[generator] packing: the file {spec.source!r} has N={packing.n} particles but the "
+                         f"sweep asks for N={spec.n} ([sweep] n); set n = [{packing.n}], or give a packing "
+                         f"file of N={spec.n}")
+    packing.info.update({"sweep_copied_from": str(spec.source), "sweep_copied_sha256": digest})
+    return packing
 
 
 def default_analyzer(packing, **options) -> dict:
@@ -200,7 +245,9 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
                 outdir: str, *, event_topic: str | None = None) -> dict:
     """Make one run's packing file (runs on a Dask worker).
 
-    The files of the runs it depends on (``spec.inputs``) must exist.  With
+    The files of the runs it depends on (``spec.inputs``) must exist.  An LS
+    run with ``spec.source`` (``[generator] packing``) does not call ``runner``:
+    :func:`copy_packing` reads and checks that file instead.  With
     ``event_topic``, a "start" event ``{"id", "worker", "pid", "time"}`` is logged
     to the scheduler under that topic (the client counts running runs and attempts).
     A run whose finished file is already there returns its row without work.
@@ -220,6 +267,8 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
         _log_start(event_topic, spec.id)
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
+    if spec.kind == "ls" and spec.source is not None:
+        runner = copy_packing  # [generator] packing: the shipped file, not a generated one
     packing = runner(spec)
     from hardpack import Packing
 
@@ -521,7 +570,8 @@ def run_sweep(config: SweepConfig | str | os.PathLike, *, outdir=None, resume: b
         if other:
             raise ValueError(
                 f"{outdir}: {len(other)} finished run(s) were made with other settings than this sweep file "
-                f"(e.g. {other[0]}: generator, scene, relax or analysis options, or runner differ); "
+                f"(e.g. {other[0]}: generator settings or packing file, scene, relax or analysis options, "
+                "or runner differ); "
                 "use a new output folder with -o, or delete those files to redo them")
         for stale in (outdir / PACKINGS_DIR).glob(".*.part"):  # temp files of workers killed mid-write
             with contextlib.suppress(OSError):

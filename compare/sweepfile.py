@@ -45,7 +45,8 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "runner": ('string "package.module:function"', DEFAULT_RUNNER),
         "allow_unconverged": ("boolean", False),
     },
-    "generator": {},   # free keyword arguments of hardpack.generate (checked against its signature)
+    # free keyword arguments of hardpack.generate (checked against its signature), or ``packing`` alone
+    "generator": {},
     "relax": {
         "rcp_scene": ("string (path, relative to the sweep file)", None),
         "rlp_scene": ("string (path, relative to the sweep file)", None),
@@ -131,7 +132,8 @@ class SweepConfig:
         If False (default), a relaxation that reports ``converged = False`` counts
         against the exit status.
     generator : dict
-        Keyword arguments of ``hardpack.generate`` for the shared LS packings.
+        Keyword arguments of ``hardpack.generate`` for the shared LS packings
+        (empty when ``packing`` is given).
     rcp_scene, rlp_scene : Path or None
         Scene files of the two protocols (absolute).
     relax_options : dict
@@ -145,6 +147,9 @@ class SweepConfig:
     dask : dict
         ``workers``, ``threads_per_worker``, ``retries``, ``allowed_failures``,
         ``scheduler``, ``memory_limit``.
+    packing : Path or None
+        ``[generator] packing``: an existing LS packing file (absolute) used as the
+        LS run's packing instead of generating one; only with one N and one seed.
     """
 
     path: Path | None
@@ -165,6 +170,7 @@ class SweepConfig:
     analysis_options: dict
     report: bool
     dask: dict
+    packing: Path | None = None
 
     def mu_value(self, mu: float) -> float:
         """The finite μ handed to the relaxer (``mu_inf`` for ∞)."""
@@ -173,7 +179,7 @@ class SweepConfig:
     def to_dict(self) -> dict:
         """A JSON-able summary (μ = ∞ written as ``"inf"``)."""
         d = dataclasses.asdict(self)
-        for k in ("path", "output", "rcp_scene", "rlp_scene"):
+        for k in ("path", "output", "rcp_scene", "rlp_scene", "packing"):
             d[k] = None if d[k] is None else str(d[k])
         d["mu"] = [mu_label(m) if math.isinf(m) else m for m in self.mu]
         for k in ("n", "seeds", "protocols"):
@@ -312,6 +318,34 @@ def resolve_runner(spec: str):
     return fn
 
 
+def _packing_file(path, text, base: Path, generator: dict, n: tuple, seeds: tuple) -> Path:
+    """Validate ``[generator] packing`` and return the file, resolved relative to the sweep file.
+
+    The file replaces the generation of the one LS packing of the sweep, so the
+    sweep must have exactly one N and one seed, and no other generator keys.
+    """
+    value = generator["packing"]
+    if not isinstance(value, str) or not value:
+        raise _err(path, text, "generator", "packing",
+                   f"expected a string (path of a packing file, relative to the sweep file), got {value!r}")
+    others = sorted(k for k in generator if k != "packing")
+    if others:
+        raise _err(path, text, "generator", "packing",
+                   f"cannot be combined with other [generator] keys {others}: the file is used as it is, "
+                   "nothing is generated; remove those keys, or remove packing to generate the LS packing")
+    if len(n) != 1 or len(seeds) != 1:
+        raise _err(path, text, "generator", "packing",
+                   f"one file is one LS packing, but the sweep has n = {list(n)} and seeds = {list(seeds)}; "
+                   "use a single N and a single seed (those of the file) with packing, or remove packing "
+                   "to generate one LS packing per (N, seed)")
+    resolved = (base / value).resolve()
+    if not resolved.is_file():
+        raise _err(path, text, "generator", "packing",
+                   f"packing file {str(resolved)!r} does not exist (the path {value!r} is relative to "
+                   "the sweep file); make it with `coordinon generate`, or fix the path")
+    return resolved
+
+
 def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: bool = True) -> SweepConfig:
     """Parse and validate the text of a sweep file.
 
@@ -320,12 +354,14 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     text : str
         TOML text.
     path : str or Path, optional
-        The file the text came from: named in error messages; scene paths are
-        resolved relative to its folder (to the current directory without it).
+        The file the text came from: named in error messages; scene paths and
+        ``[generator] packing`` are resolved relative to its folder (to the
+        current directory without it).
     check_targets : bool
         Also check that the scene files exist and that ``[generator]``,
         ``[relax] options`` and ``[analysis] options`` name real arguments of
         ``hardpack.generate``, ``relax.run`` and ``compare.analyze`` (imports them).
+        The file of ``[generator] packing`` is checked in any case.
 
     Returns
     -------
@@ -414,6 +450,10 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
                 raise _err(label, text, "relax", f"{proto}_scene", problem)
 
     generator = dict(data.get("generator", {}))
+    packing = None
+    if "packing" in generator:
+        packing = _packing_file(label, text, base, generator, n, seeds)
+        generator = {}
     relax_options = get("relax", "options")
     analysis_options = get("analysis", "options")
     if check_targets and runner == DEFAULT_RUNNER:
@@ -433,7 +473,8 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
                        runner=runner, allow_unconverged=get("sweep", "allow_unconverged"),
                        generator=generator, rcp_scene=scenes["rcp"], rlp_scene=scenes["rlp"],
                        relax_options=relax_options, analysis=get("analysis", "enabled"),
-                       analysis_options=analysis_options, report=get("analysis", "report"), dask=dask_cfg)
+                       analysis_options=analysis_options, report=get("analysis", "report"), dask=dask_cfg,
+                       packing=packing)
 
 
 def load_sweep(path, *, check_targets: bool = True) -> SweepConfig:
@@ -463,8 +504,6 @@ class RunSpec:
         Finite μ given to the relaxer (``mu_inf`` for ∞).
     depends : tuple of str
         Ids of the runs whose files this one reads (the LS packing for ``rcp``).
-    inputs : tuple of (str, str)
-        ``(name, path)`` of input files, filled by the engine (``("ls", path)``).
     scene : str or None
         Scene file of a relaxation.
     options : dict
@@ -472,6 +511,14 @@ class RunSpec:
     key : str
         Hash of everything that determines the run's output; a file made with
         another key is not this run's result.
+    inputs : tuple of (str, str)
+        ``(name, path)`` of input files, filled by the engine (``("ls", path)``).
+    source : str or None
+        For an ``ls`` run of a sweep with ``[generator] packing``: the packing file
+        (absolute) that the engine copies as this run's output instead of calling
+        the runner.
+    source_hash : str or None
+        Content hash of ``source`` when the runs were expanded (part of ``key``).
     """
 
     id: str
@@ -485,6 +532,8 @@ class RunSpec:
     options: dict
     key: str
     inputs: tuple = ()
+    source: str | None = None
+    source_hash: str | None = None
 
     @property
     def protocol(self) -> str | None:
@@ -518,6 +567,9 @@ def expand_runs(config: SweepConfig) -> list[RunSpec]:
     The LS packings (one per (N, seed), only if ``"rcp"`` is among the
     protocols) come first, then for each N, seed, protocol and μ one
     relaxation.  Ids are stable: they depend only on (kind, N, seed, μ).
+    With ``[generator] packing`` the one LS run copies that file
+    (``RunSpec.source``) and its key holds the file's content hash, so a
+    changed file invalidates it and the RCP runs built on it.
 
     Returns
     -------
@@ -530,11 +582,19 @@ def expand_runs(config: SweepConfig) -> list[RunSpec]:
         for n in config.n:
             for seed in config.seeds:
                 rid = f"ls_n{n}_s{seed}"
-                key = _key({"kind": "ls", "n": n, "seed": seed, "generator": config.generator,
-                            "runner": config.runner, "analysis": analysis})
+                source = source_hash = None
+                if config.packing is not None:
+                    # a copied file: its content (not the runner, which is not called) determines the run
+                    source, source_hash = str(config.packing), _file_hash(config.packing)
+                    key = _key({"kind": "ls", "n": n, "seed": seed, "packing": source_hash,
+                                "analysis": analysis})
+                else:
+                    key = _key({"kind": "ls", "n": n, "seed": seed, "generator": config.generator,
+                                "runner": config.runner, "analysis": analysis})
                 ls_keys[(n, seed)] = (rid, key)
                 runs.append(RunSpec(id=rid, kind="ls", n=n, seed=seed, mu=None, mu_value=None, depends=(),
-                                    scene=None, options=dict(config.generator), key=key))
+                                    scene=None, options=dict(config.generator), key=key, source=source,
+                                    source_hash=source_hash))
     for n in config.n:
         for seed in config.seeds:
             for proto in config.protocols:

@@ -326,8 +326,58 @@ def test_cli_with_its_own_local_cluster(tmp_path, capsys):
     assert "--resume" in capsys.readouterr().err
 
 
+def packing_config(path, packing):
+    """One N = 20, one seed: the LS run copies ``packing`` (``[generator] packing``)."""
+    path.write_text(SWEEP.format(relax="", generator=f"packing = '{packing}'", retries=0)
+                    .replace("seeds = [1, 2]", "seeds = [1]"))
+    from compare.sweepfile import load_sweep
+
+    return load_sweep(path)
+
+
+def test_generator_packing_is_copied_as_the_ls_run(tmp_path, client):
+    """The LS run's file is the shipped packing with sweep provenance; the RCP runs read it; a changed
+    file is refused on --resume."""
+    shipped = tmp_path / "ls.h5"
+    rng = np.random.default_rng(5)
+    hardpack.Packing(rng.random((20, 3)) * BOX, 0.2, BOX, info={"made_by": "test"}).write(shipped)
+    cfg = packing_config(tmp_path / "s.toml", shipped)
+    out = tmp_path / "out"
+    res = sweep(cfg, out, client, runner=cheap_runner)
+    assert res.exit_status == 0 and len(res.rows) == 1 + 6
+    byid = {r["id"]: r for r in res.rows}
+    assert byid["ls_n20_s1"]["kind"] == "ls" and byid["rcp_n20_s1_mu0"]["depends_on"] == ["ls_n20_s1"]
+    ls = hardpack.read(out / byid["ls_n20_s1"]["path"])
+    src = hardpack.read(shipped)
+    assert_allclose(ls.positions, src.positions, rtol=0, atol=0)
+    assert ls.info["made_by"] == "test" and "runner_pid" not in ls.info  # copied, the runner was not called
+    assert ls.info["sweep_copied_from"] == str(shipped.resolve()) and ls.info["sweep_status"] == "done"
+    rcp = hardpack.read(out / byid["rcp_n20_s1_mu0.1"]["path"])
+    d = rcp.positions - src.positions
+    d -= BOX * np.round(d / BOX)
+    assert_allclose(d, 0.0, atol=1e-2)
+    assert all(r["resumed"] for r in sweep(cfg, out, client, resume=True).rows)
+    # a changed file changes the key of the LS run and of the RCP runs on it
+    hardpack.Packing(rng.random((20, 3)) * BOX, 0.2, BOX).write(shipped)
+    with pytest.raises(ValueError, match="made with other settings.*packing file"):
+        sweep(packing_config(tmp_path / "s.toml", shipped), out, client, resume=True)
+
+
+def test_generator_packing_of_another_n_fails_the_ls_run(tmp_path, client):
+    shipped = tmp_path / "ls_n5.h5"
+    hardpack.Packing(np.random.default_rng(1).random((5, 3)) * BOX, 0.2, BOX).write(shipped)
+    res = sweep(packing_config(tmp_path / "s.toml", shipped), tmp_path / "out", client)
+    byid = {r["id"]: r for r in res.rows}
+    assert res.exit_status == 1 and byid["ls_n20_s1"]["status"] == "failed"
+    assert re.search(r"^ValueError: \[generator\] packing: the file .*ls_n5\.h5' has N=5 particles but the "
+                     r"sweep asks for N=20", byid["ls_n20_s1"]["error"])
+    assert not (tmp_path / "out" / byid["ls_n20_s1"]["path"]).exists()
+    assert all(byid[f"rcp_n20_s1_mu{m}"]["error"].startswith("dependency ls_n20_s1 failed") for m in ("0", "inf"))
+    assert byid["rlp_n20_s1_mu0"]["status"] == "done"
+
+
 def test_smoke_sweep_real_pipeline(tmp_path):
-    """sweeps/smoke.toml end to end (LS → relax on both lines → compare.analyze → report), ~1 min.
+    """sweeps/smoke.toml end to end (shipped LS packing → relax on both lines → compare.analyze → report).
 
     This is the README's main job, so it runs in the default suite (43 s on the 2-core machine).
 
@@ -338,6 +388,11 @@ def test_smoke_sweep_real_pipeline(tmp_path):
     root = Path(__file__).resolve().parents[1]
     res = run_sweep(root / "sweeps" / "smoke.toml", outdir=tmp_path, stream=io.StringIO())
     assert res.exit_status == 0, [(r["id"], r["error"]) for r in res.failed]
+    # the LS run is the shipped packing data_small/ls_n300_s1.h5, copied
+    shipped = hardpack.read(root / "data_small" / "ls_n300_s1.h5")
+    ls = hardpack.read(tmp_path / "packings" / "ls_n300_s1.h5")
+    assert_allclose(ls.positions, shipped.positions, rtol=0, atol=0)
+    assert ls.info["sweep_copied_from"] == str(root / "data_small" / "ls_n300_s1.h5")
     rows = {(r["protocol"], r["mu"]): r for r in read_index(tmp_path) if r["kind"] != "ls"}
     for r in rows.values():
         p = hardpack.read(tmp_path / r["path"])

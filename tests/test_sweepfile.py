@@ -192,11 +192,69 @@ def test_keys_follow_settings(tmp_path):
     assert k1["rlp_n100_s1_mu0"] != k2["rlp_n100_s1_mu0"] and k1["rcp_n100_s1_mu0"] == k2["rcp_n100_s1_mu0"]
 
 
+def test_generator_packing_is_parsed_relative_to_the_sweep_file(tmp_path):
+    (tmp_path / "data").mkdir()
+    packing = tmp_path / "data" / "ls.h5"
+    packing.write_bytes(b"stand-in: the file is read by the run, not by the parser")
+    path = tmp_path / "sweeps" / "s.toml"
+    path.parent.mkdir()
+    one = minimal("[generator]\npacking = '../data/ls.h5'").replace("n = [100, 200]", "n = [300]") \
+        .replace("seeds = [1, 2]", "seeds = [1]")
+    path.write_text(one)
+    cfg = load_sweep(path)
+    assert cfg.packing == packing.resolve() and cfg.generator == {}
+    assert cfg.to_dict()["packing"] == str(packing.resolve())
+    runs = {r.id: r for r in expand_runs(cfg)}
+    ls = runs["ls_n300_s1"]
+    assert ls.kind == "ls" and ls.source == str(packing.resolve()) and ls.options == {}
+    assert runs["rcp_n300_s1_mu0.1"].depends == ("ls_n300_s1",)
+    # the key follows the file's content (for the LS run and the RCP runs on it), not the RLP runs
+    packing.write_bytes(b"another packing")
+    changed = {r.id: r for r in expand_runs(load_sweep(path))}
+    assert changed["ls_n300_s1"].key != ls.key
+    assert changed["rcp_n300_s1_mu0"].key != runs["rcp_n300_s1_mu0"].key
+    assert changed["rlp_n300_s1_mu0"].key == runs["rlp_n300_s1_mu0"].key
+    # and differs from generating the packing
+    generated = {r.id: r for r in expand_runs(parse_sweep(one.replace("packing = '../data/ls.h5'", "")))}
+    assert generated["ls_n300_s1"].key != ls.key and generated["ls_n300_s1"].source is None
+
+
+def test_generator_packing_errors_name_the_field(tmp_path):
+    (tmp_path / "ls.h5").write_bytes(b"x")
+    single = minimal().replace("n = [100, 200]", "n = [300]").replace("seeds = [1, 2]", "seeds = [1]")
+
+    def check(text, *patterns):
+        path = tmp_path / "s.toml"
+        path.write_text(text)
+        with pytest.raises(SweepFileError) as info:
+            load_sweep(path)
+        msg = str(info.value)
+        line = text.splitlines().index(next(ln for ln in text.splitlines() if ln.startswith("packing"))) + 1
+        for p in (rf"s\.toml, line {line}", r"\[generator\] packing", *patterns):
+            assert re.search(p, msg), f"{p!r} not in {msg!r}"
+
+    # two seeds (and two N): one file cannot be every (N, seed)
+    check(minimal("[generator]\npacking = 'ls.h5'"), r"n = \[100, 200\]", r"seeds = \[1, 2\]",
+          "single N and a single seed", "remove packing")
+    check(single.replace("seeds = [1]", "seeds = [1, 2]") + "[generator]\npacking = 'ls.h5'",
+          r"seeds = \[1, 2\]", "single N and a single seed")
+    # other generator keys beside it
+    check(single + "[generator]\ngrowth_rate = 0.02\npacking = 'ls.h5'\nstop_pressure = 1e12",
+          r"\['growth_rate', 'stop_pressure'\]", "remove those keys")
+    # a missing file: the resolved path
+    check(single + "[generator]\npacking = 'nope/ls.h5'",
+          re.escape(str((tmp_path / "nope" / "ls.h5").resolve())), "does not exist")
+    check(single + "[generator]\npacking = 3", "expected a string")
+
+
 @pytest.mark.parametrize("name", ["paper.toml", "paper-small.toml", "smoke.toml"])
 def test_shipped_sweep_files_parse(name):
     path = ROOT / "sweeps" / name
     cfg = load_sweep(path, check_targets=False)
     assert set(cfg.protocols) == {"rcp", "rlp"}
+    if name == "smoke.toml":  # reads the shipped packing instead of generating one
+        assert cfg.packing == ROOT / "data_small" / "ls_n300_s1.h5" and cfg.generator == {}
     if name == "paper.toml":
+        assert cfg.packing is None and cfg.generator
         assert cfg.n == (2000,)
         assert cfg.mu[:-1] == (0.0, 1e-3, 1e-2, 0.1, 0.3, 1.0, 10.0) and math.isinf(cfg.mu[-1])
