@@ -39,7 +39,7 @@ from numba import njit
 from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, list_append,
                         list_remove_all)
 from ._ls_collide import escape_time, pair_time
-from ._ls_events import heap_update
+from ._ls_events import heap_set
 from ._numba import JIT
 
 OK_TIME = 0
@@ -121,7 +121,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     nxt = np.full(n, -1, np.int32)
     prv = np.full(n, -1, np.int32)
     cell_of = np.full(n, -1, np.int32)
-    ev_t = np.empty(n)
+    hkey = np.zeros(n)
     ev_type = np.zeros(n, np.int8)
     ev_p = np.full(n, -1, np.int32)
     ev_s = np.zeros((n, 3), np.int8)
@@ -152,7 +152,6 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         if m < 0:
             return OVERFLOW, 0.0, 0, 0, 0, 0.0
         nb_n[i] = m
-        ev_t[i] = 0.0
         ev_type[i] = EV_PREDICT
         heap[i] = i
         where[i] = i
@@ -165,7 +164,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     status = OK_TIME
     while True:
         i = heap[0]
-        te = ev_t[i]
+        te = hkey[0]
         if te > t_end:
             t = t_end
             status = OK_TIME
@@ -321,8 +320,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             else:
                 ev_type[p] = EV_ESCAPE
                 ev_p[p] = -1
-            ev_t[p] = t + best
-            heap_update(heap, where, ev_t, p)
+            heap_set(heap, where, hkey, p, t + best)
 
     for i in range(n):
         for d in range(3):

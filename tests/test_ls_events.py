@@ -2,28 +2,38 @@
 
 import numpy as np
 
-from hardpack._ls_events import heap_build, heap_update
+from hardpack._ls_events import heap_set
 
 
-def check_heap(heap, where, key):
+def check_heap(heap, where, hkey, key):
     n = heap.shape[0]
     for pos in range(n):
         assert where[heap[pos]] == pos
+        assert hkey[pos] == key[heap[pos]]
         for c in (2 * pos + 1, 2 * pos + 2):
             if c < n:
-                assert key[heap[pos]] <= key[heap[c]]
+                assert hkey[pos] <= hkey[c]
 
 
-def test_heap_build_and_updates(rng):
+def test_heap_set_keeps_order_and_minimum(rng):
     n = 257
-    key = rng.random(n)
-    heap = np.empty(n, np.int32)
-    where = np.empty(n, np.int32)
-    heap_build(heap, where, key)
-    check_heap(heap, where, key)
-    for _ in range(2000):
-        i = int(rng.integers(n))
+    key = np.zeros(n)                      # the calendar's start: every key 0, identity order
+    heap = np.arange(n, dtype=np.int32)
+    where = np.arange(n, dtype=np.int32)
+    hkey = np.zeros(n)
+    check_heap(heap, where, hkey, key)
+    for step in range(3000):
+        # first give every particle a key (as the generator's "predict" events do), then
+        # move random particles up (earlier) and down (later)
+        i = int(heap[0]) if step < n else int(rng.integers(n))
         key[i] = rng.random() * (1.0 if rng.random() < 0.5 else 10.0)
-        heap_update(heap, where, key, i)
+        heap_set(heap, where, hkey, i, key[i])
+        assert hkey[0] == key.min()
         assert key[heap[0]] == key.min()
-    check_heap(heap, where, key)
+    check_heap(heap, where, hkey, key)
+    # popping in heap order gives the keys sorted
+    out = []
+    for _ in range(n):
+        out.append(hkey[0])
+        heap_set(heap, where, hkey, int(heap[0]), np.inf)
+    np.testing.assert_array_equal(out, np.sort(key))
