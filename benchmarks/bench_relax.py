@@ -5,6 +5,7 @@ Usage::
     .venv/bin/python benchmarks/bench_relax.py            # step cost, N = 10^3 and 10^4
     .venv/bin/python benchmarks/bench_relax.py --long     # + wall time to force balance, N = 10^4, μ = 0.1
     .venv/bin/python benchmarks/bench_relax.py --quick    # N = 10^3 only, fewer steps
+    .venv/bin/python benchmarks/bench_relax.py --force-balance-only   # only the --long part
 
 What it measures
 ----------------
@@ -179,10 +180,11 @@ def force_balance(n: int, mu: float):
         if pk is None:
             import dataclasses
             sc = dataclasses.replace(sc.with_params(input__n=n), n=n)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = relax.run(sc, pk, mu=mu, progress=True)
-        out[line] = {"N": n, "mu": mu, "wall_s": time.perf_counter() - t0, "steps": r.info["steps"],
-                     "converged": r.info["converged"], "phi": r.packing_fraction, "Z": r.info["Z"]}
+        out[line] = {"N": n, "mu": mu, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+                     "steps": r.info["steps"], "converged": r.info["converged"], "phi": r.packing_fraction,
+                     "Z": r.info["Z"], "loadavg_1_end": os.getloadavg()[0]}
         print(f"force balance {line} N={n} mu={mu}: {out[line]}", file=sys.stderr)
     return out
 
@@ -191,8 +193,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="N = 10^3 only, fewer steps")
     ap.add_argument("--long", action="store_true", help="also the wall time to force balance, N = 10^4, μ = 0.1")
+    ap.add_argument("--force-balance-only", action="store_true",
+                    help="only the wall time to force balance (N = 10^4, μ = 0.1), written to "
+                         "benchmarks/results/relax_force_balance.json")
     ap.add_argument("--steps", type=int, default=None)
     args = ap.parse_args(argv)
+    if args.force_balance_only:
+        res = {"machine_start": machine(), "force_balance": force_balance(10000, 0.1), "machine_end": machine()}
+        out = ROOT / "benchmarks" / "results" / "relax_force_balance.json"
+        with atomic_path(out) as tmp:
+            Path(tmp).write_text(json.dumps(res, indent=1, default=float))
+        print(f"wrote {out}")
+        return 0
     sizes = [1000] if args.quick else [1000, 10000]
     rows = []
     res = {"machine_start": machine(), "material": MAT.__dict__, "note":

@@ -32,22 +32,32 @@ from ._numba import JIT
 
 
 @njit(**JIT)
+def _coord(x, clen, nc):
+    """Cell coordinate of x ∈ [0, L) along one axis, kept in [0, nc) against round-off."""
+    k = int(x / clen)
+    if k >= nc:
+        k = nc - 1
+    if k < 0:
+        k = 0
+    return k
+
+
+@njit(**JIT)
+def _wrap_cell(k, nc):
+    """A neighbour cell coordinate k ∈ [−1, nc] wrapped into [0, nc), and its image shift."""
+    if k < 0:
+        return k + nc, -1
+    if k >= nc:
+        return k - nc, 1
+    return k, 0
+
+
+@njit(**JIT)
 def cell_index(c, i, nc, clen):
-    ix = int(c[i, 0] / clen[0])
-    iy = int(c[i, 1] / clen[1])
-    iz = int(c[i, 2] / clen[2])
-    if ix >= nc[0]:
-        ix = nc[0] - 1
-    if iy >= nc[1]:
-        iy = nc[1] - 1
-    if iz >= nc[2]:
-        iz = nc[2] - 1
-    if ix < 0:
-        ix = 0
-    if iy < 0:
-        iy = 0
-    if iz < 0:
-        iz = 0
+    """Linear index of the cell holding shell centre ``c[i]``."""
+    ix = _coord(c[i, 0], clen[0], nc[0])
+    iy = _coord(c[i, 1], clen[1], nc[1])
+    iz = _coord(c[i, 2], clen[2], nc[2])
     return (ix * nc[1] + iy) * nc[2] + iz
 
 
@@ -106,42 +116,15 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
     cap = out_j.shape[0]
     m = 0
     if use_cells:
-        cx = int(c[i, 0] / clen[0])
-        cy = int(c[i, 1] / clen[1])
-        cz = int(c[i, 2] / clen[2])
-        if cx >= nc[0]:
-            cx = nc[0] - 1
-        if cy >= nc[1]:
-            cy = nc[1] - 1
-        if cz >= nc[2]:
-            cz = nc[2] - 1
+        cx = _coord(c[i, 0], clen[0], nc[0])
+        cy = _coord(c[i, 1], clen[1], nc[1])
+        cz = _coord(c[i, 2], clen[2], nc[2])
         for ddx in range(-1, 2):
-            x = cx + ddx
-            sx = 0
-            if x < 0:
-                x += nc[0]
-                sx = -1
-            elif x >= nc[0]:
-                x -= nc[0]
-                sx = 1
+            x, sx = _wrap_cell(cx + ddx, nc[0])
             for ddy in range(-1, 2):
-                y = cy + ddy
-                sy = 0
-                if y < 0:
-                    y += nc[1]
-                    sy = -1
-                elif y >= nc[1]:
-                    y -= nc[1]
-                    sy = 1
+                y, sy = _wrap_cell(cy + ddy, nc[1])
                 for ddz in range(-1, 2):
-                    z = cz + ddz
-                    sz = 0
-                    if z < 0:
-                        z += nc[2]
-                        sz = -1
-                    elif z >= nc[2]:
-                        z -= nc[2]
-                        sz = 1
+                    z, sz = _wrap_cell(cz + ddz, nc[2])
                     ox = sx * box[0]
                     oy = sy * box[1]
                     oz = sz * box[2]
