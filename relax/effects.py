@@ -10,7 +10,8 @@ Effects
 hertz
     Hertz normal force F_n = (4/3) E* √R* δ^{3/2} with normal damping
     ``none`` | ``viscous`` (η = γ_n m*) | ``restitution`` (η = -2√(5/6) β √(m* k_n),
-    β = ln e / √(ln² e + π²)) | ``tsuji`` (η = α(e) √(m* k_n), Tsuji et al. 1992).
+    β = ln e / √(ln² e + π²)) | ``tsuji`` (η = α(e) √(m* F_n/δ) = α √((2/3) m* k_n),
+    Tsuji et al. 1992, as LAMMPS ``damping tsuji``).
     Always present.
 friction
     Mindlin tangential spring k_t = 8 G* √(R* δ) with per-contact displacement
