@@ -59,7 +59,7 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     callable
         ``chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
         start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft,
-        rec_ov, rec_slide, rec_on, stiff) -> int`` (status ``OK``,
+        rec_ov, rec_slide, rec_on, stiff, hw, rec_w) -> int`` (status ``OK``,
         ``OVERFLOW`` or ``NONFINITE``).  See :func:`relax.run` for the arrays.
     """
     key = (bool(fric), bool(roll), int(dmode), bool(bg), bool(local), bool(servo), bool(grav))
@@ -71,7 +71,7 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     @njit(**JIT_FAST)
     def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
               start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft, rec_ov, rec_slide, rec_on,
-              stiff):
+              stiff, hw, rec_w):
         n = x.shape[0]
         estar = prm[P_ESTAR]
         g8 = prm[P_G8]
@@ -342,6 +342,9 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                     tq[i, 2] += ta2
             nwall = 0
             if GRAV:
+                # flat walls z = 0 (side 0, normal +z into the grain) and z = L_z (side 1, −z):
+                # Hertz with R* = R_i (a wall of the grains' material), and with friction a
+                # Mindlin spring on the wall contact (history hw[i, side] in the xy plane)
                 lz = box[2]
                 for i in range(n):
                     mi = 1.0 / inv_m[i]
@@ -355,19 +358,68 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                         else:
                             delta = z + Ri - lz
                             sgn = -1.0
-                        if delta > 0.0:
-                            sq = math.sqrt(Ri * delta)
-                            kn = 2.0 * estar * sq
-                            fn = (2.0 / 3.0) * kn * delta
-                            if DMODE == 1:
-                                fn -= cdamp * mi * v[i, 2] * sgn
-                            elif DMODE >= 2:
-                                fn -= cdamp * math.sqrt(mi * kn) * v[i, 2] * sgn
+                        if delta <= 0.0:
+                            if FRIC:
+                                hw[i, side, 0] = 0.0
+                                hw[i, side, 1] = 0.0
+                            if rec:
+                                rec_w[i, side, 0] = 0.0
+                            continue
+                        sq = math.sqrt(Ri * delta)
+                        kn = 2.0 * estar * sq
+                        fn = (2.0 / 3.0) * kn * delta
+                        eta = 0.0
+                        if DMODE == 1:
+                            eta = cdamp * mi
+                        elif DMODE >= 2:
+                            eta = cdamp * math.sqrt(mi * kn)
+                        if DMODE != 0:
+                            fn -= eta * v[i, 2] * sgn
                             if fn < 0.0:
                                 fn = 0.0
-                            f[i, 2] += sgn * fn
-                            stiff[i] += 2.0 * kn * inv_m[i]
-                            nwall += 1
+                        f[i, 2] += sgn * fn
+                        kk = kn
+                        slide = False
+                        ft0 = 0.0
+                        ft1 = 0.0
+                        if FRIC:
+                            kt = g8 * sq
+                            kk += 3.5 * kt
+                            # velocity of the grain's contact point r_c = −R_i n̂ (n̂ = sgn ẑ):
+                            # u = v − R_i ω × n̂, tangential part (x, y)
+                            u0 = v[i, 0] - Ri * w[i, 1] * sgn
+                            u1 = v[i, 1] + Ri * w[i, 0] * sgn
+                            h0 = hw[i, side, 0] + u0 * hdt
+                            h1 = hw[i, side, 1] + u1 * hdt
+                            etat = xt * eta
+                            ft0 = -kt * h0 - etat * u0
+                            ft1 = -kt * h1 - etat * u1
+                            ftm2 = ft0 * ft0 + ft1 * ft1
+                            cap_t = mu * fn
+                            if ftm2 > cap_t * cap_t:
+                                slide = True
+                                sc = cap_t / math.sqrt(ftm2)
+                                ft0 *= sc
+                                ft1 *= sc
+                                ik = 1.0 / kt
+                                h0 = -(ft0 + etat * u0) * ik
+                                h1 = -(ft1 + etat * u1) * ik
+                            hw[i, side, 0] = h0
+                            hw[i, side, 1] = h1
+                            f[i, 0] += ft0
+                            f[i, 1] += ft1
+                            # torque r_c × F_t = −R_i n̂ × F_t
+                            tq[i, 0] += Ri * sgn * ft1
+                            tq[i, 1] -= Ri * sgn * ft0
+                        stiff[i] += 2.0 * kk * inv_m[i]
+                        nwall += 1
+                        if rec:
+                            rec_w[i, side, 0] = 1.0
+                            rec_w[i, side, 1] = delta
+                            rec_w[i, side, 2] = fn
+                            rec_w[i, side, 3] = ft0
+                            rec_w[i, side, 4] = ft1
+                            rec_w[i, side, 5] = 1.0 if slide else 0.0
             V = box[0] * box[1] * box[2]
             P = vir / (3.0 * V)
             if GRAV:

@@ -237,13 +237,16 @@ def _result(scene, packing, engine: Engine, mu, converged, reason, fr, ke, wall,
         "density_kg_m3": scene.material.density, "grain_radius_m": scene.material.radius,
     })
     contacts = {key: table[key] for key in ("i", "j", "shift", "overlap", "fn", "ft", "sliding")}
+    pdata = {"rattler": rattler, "force_residual": force_res, "torque_residual": torque_res, "z_mech": z_mech}
+    if engine.grav:  # floor and lid contacts, per grain (the contact table holds grain pairs only)
+        pdata.update(engine.wall_table())
+        info["n_wall_contacts"] = int(pdata["wall_contact"].sum())
     pos = back(engine.x)
     if engine.grav:
         pos[:, 2] = np.clip(pos[:, 2], 0.0, np.nextafter(engine.box[2], 0.0))
     vel = back(engine.v) * (1.0 / engine.tau_s)
     return Packing(pos, back(engine.R), engine.box, velocities=vel, info=info,
-                   particle_data={"rattler": rattler, "force_residual": force_res, "torque_residual": torque_res,
-                                  "z_mech": z_mech},
+                   particle_data=pdata,
                    contacts=contacts, contacts_attrs={"mu": float(mu), "force_unit": "N",
                                                       "overlap_unit": "input length unit",
                                                       "convention": "fn, ft: force on j from i; "

@@ -25,8 +25,8 @@ local_damping
 pressure
     Isotropic servo on the box strain rate toward a target pressure.
 gravity
-    Uniform gravity -g ẑ with flat frictionless Hertz walls at z = 0 and z = L_z
-    (z is then not periodic).
+    Uniform gravity -g ẑ with flat Hertz walls at z = 0 and z = L_z (z is then not
+    periodic); with friction the wall contacts have Mindlin springs and the Coulomb cap.
 """
 
 from __future__ import annotations

@@ -12,6 +12,7 @@ Array shapes (N grains, M neighbour-list capacity)
 x, v, f : (N, 3)            positions, velocities, net contact (+gravity) force
 w, tq   : (N, 3) or (0, 3)  angular velocity and torque (only if grains rotate)
 hist    : (M, 3) or (0, 3)  Mindlin tangential displacement (only with friction)
+hw      : (N, 2, 2) or (0, 2, 2)  the same for the floor and lid contacts (friction with gravity walls)
 """
 
 from __future__ import annotations
@@ -122,6 +123,7 @@ class Engine:
         self.nbj = np.zeros(cap, np.int64)
         self.nbs = np.zeros((cap, 3), np.int32)
         self.hist = np.zeros((cap, 3)) if self.fric else np.zeros((0, 3))
+        self.hw = np.zeros((n, 2, 2)) if (self.fric and self.grav) else np.zeros((0, 2, 2))
         self.stats = np.zeros(K.N_STATS)
         self.prm = self._make_prm(params)
         self.kernel = K.make_chunk(self.fric, self.roll, NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
@@ -132,6 +134,8 @@ class Engine:
         self._empty3 = np.zeros((0, 3))
         self._empty1 = np.zeros(0)
         self._emptyb = np.zeros(0, np.bool_)
+        self._emptyw = np.zeros((0, 2, 6))
+        self.rec_w = self._emptyw
         self.step(0)
 
     # ------------------------------------------------------------ parameters
@@ -246,11 +250,13 @@ class Engine:
                 self.rec_slide = np.zeros(cap, np.bool_)
                 self.rec_on = np.zeros(cap, np.bool_)
                 rec = (self.rec_fn, self.rec_ft, self.rec_ov, self.rec_slide, self.rec_on)
+                self.rec_w = np.zeros((self.n, 2, 6)) if self.grav else self._emptyw
             else:
                 rec = (self._empty3, self._empty3, self._empty1, self._emptyb, self._emptyb)
             code = self.kernel(self.x, self.v, self.w, self.f, self.tq, self.R, self.inv_m, self.inv_I,
                                self.box, self.box_ref, self.xref, self.periodic, self.start, self.nbj,
-                               self.nbs, self.hist, self.prm, self.stats, remaining, record, *rec, self.stiff)
+                               self.nbs, self.hist, self.prm, self.stats, remaining, record, *rec, self.stiff,
+                               self.hw, self.rec_w if record else self._emptyw)
             if code == K.OK:
                 break
             if code == K.OVERFLOW:
@@ -322,6 +328,31 @@ class Engine:
                 "fn": self.rec_fn[on] * self.force_n, "ft": self.rec_ft[on] * self.force_n,
                 "sliding": self.rec_slide[on].copy(), "rij": rij}
 
+    def wall_table(self) -> dict:
+        """Per-grain contacts with the gravity walls at the last :meth:`evaluate` (input order).
+
+        Column 0 of each array is the floor (z = 0), column 1 the lid (z = L_z).
+
+        Returns
+        -------
+        dict
+            ``wall_contact`` (N, 2) bool, ``wall_overlap`` (N, 2, length unit),
+            ``wall_fn`` and ``wall_ft`` (N, 2, 3, N: normal and tangential force on
+            the grain from the wall), ``wall_sliding`` (N, 2) bool (|F_t| = μ F_n).
+        """
+        if not self.grav:
+            raise ValueError("wall_table: this scene has no walls (effects.gravity absent)")
+        if self.rec_w.shape[0] != self.n:
+            raise ValueError("wall_table: no recorded forces; call evaluate() first")
+        r = self.to_input_order(self.rec_w)
+        fn = np.zeros((self.n, 2, 3))
+        fn[:, 0, 2] = r[:, 0, 2]
+        fn[:, 1, 2] = -r[:, 1, 2]
+        ft = np.zeros((self.n, 2, 3))
+        ft[:, :, :2] = r[:, :, 3:5]
+        return {"wall_contact": r[:, :, 0] > 0, "wall_overlap": r[:, :, 1].copy(),
+                "wall_fn": fn * self.force_n, "wall_ft": ft * self.force_n, "wall_sliding": r[:, :, 5] > 0}
+
     def to_input_order(self, arr: np.ndarray) -> np.ndarray:
         """Per-grain array (internal order) -> input order."""
         out = np.empty_like(arr)
@@ -337,6 +368,8 @@ class Engine:
                "nbs": self.nbs[:m]}
         if self.fric:
             out["hist"] = self.hist[:m]
+        if self.hw.shape[0]:
+            out["hw"] = self.hw
         return {k: np.array(v) for k, v in out.items()}
 
     def load_state(self, s: dict) -> None:
@@ -359,4 +392,6 @@ class Engine:
         if self.fric:
             self.hist = np.zeros((cap, 3))
             self.hist[:m] = s["hist"]
+        if self.hw.shape[0]:
+            self.hw[:] = s["hw"]
         self.steps = int(self.stats[K.S_STEPS])

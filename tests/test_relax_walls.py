@@ -1,0 +1,75 @@
+"""Gravity walls with friction: a ball slid along the floor without spin ends up rolling.
+
+Classical result (e.g. Goldstein; billiard balls): a solid sphere launched with speed v0 and
+no spin on a flat floor with Coulomb friction μ decelerates at μg while it slides, spins up
+at 5μg/(2R), and rolls without slipping from t* = 2 v0/(7 μ g) on, at v = (5/7) v0 and
+ω R = v.  The final state does not depend on μ; the sliding phase does.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from relax import _kernels_step as K
+from relax_helpers import ESTAR, engine
+
+
+def ball_on_floor(mu, v0=1e-6):
+    R = 0.5
+    m = 4.0 / 3.0 * math.pi * R ** 3
+    e = engine([[2.0, 2.0, R]], [R], [4.0, 4.0, 4.0], effects=("hertz", "friction", "gravity"), mu=mu,
+               effects__gravity__g=9.81, effects__hertz__damping="restitution", timestep__fraction=0.2)
+    g = e.prm[K.P_G]
+    # start at the static overlap under gravity: (4/3) E* √R δ^{3/2} = m g
+    delta = (m * g / (4.0 / 3.0 * ESTAR * math.sqrt(R))) ** (2.0 / 3.0)
+    e.x[0, 2] = R - delta
+    e.xref[0] = e.x[0]
+    e.v[0] = [v0, 0.0, 0.0]
+    return e, g, R
+
+
+@pytest.mark.parametrize("mu", [0.2, 1.0])
+def test_sliding_ball_ends_rolling_at_five_sevenths(mu):
+    v0 = 1e-6
+    e, g, R = ball_on_floor(mu, v0)
+    t_star = 2.0 * v0 / (7.0 * mu * g)
+    # sliding phase: v = v0 − μ g t, ω = 5 μ g t / (2R)
+    t_half = 0.5 * t_star
+    while e.prm[K.P_TIME] < t_half:      
+        e.step(1)
+    t = e.prm[K.P_TIME]
+    assert_allclose(e.v[0, 0], v0 - mu * g * t, rtol=1e-2)
+    assert_allclose(e.w[0, 1] * R, 2.5 * mu * g * t, rtol=2e-2)
+    # rolling phase
+    while e.prm[K.P_TIME] < 3.0 * t_star:
+        e.step(10)
+    assert_allclose(e.v[0, 0], 5.0 / 7.0 * v0, rtol=1e-2)
+    assert abs(e.v[0, 0] - R * e.w[0, 1]) < 1e-3 * v0       # no slip
+    assert abs(e.v[0, 1]) < 1e-12 and abs(e.w[0, 0]) < 1e-12  # the motion stays in the x–z plane
+    e.evaluate()
+    tab = e.wall_table()
+    assert tab["wall_contact"][0].tolist() == [True, False]
+    assert not tab["wall_sliding"][0, 0]
+
+
+def test_frictionless_wall_lets_the_ball_slide_on():
+    v0 = 1e-6
+    e, g, R = ball_on_floor(0.0, v0)
+    e.step(2000)
+    assert_allclose(e.v[0, 0], v0, rtol=1e-9)
+
+
+def test_wall_history_survives_a_checkpoint():
+    """state_arrays/load_state carry the wall springs: a restored run continues bit for bit."""
+    a, g, R = ball_on_floor(0.5)
+    a.step(30)
+    assert np.any(a.hw != 0.0)
+    b, _, _ = ball_on_floor(0.5)
+    b.load_state(a.state_arrays())
+    a.step(50)
+    b.step(50)
+    np.testing.assert_array_equal(a.v, b.v)
+    np.testing.assert_array_equal(a.w, b.w)
+    np.testing.assert_array_equal(a.hw, b.hw)
