@@ -62,3 +62,13 @@ def test_gravity_walls_rolling_and_background_damping_settle():
     # the floor carries the weight: total wall force ≈ N m g once at rest
     weight = np.sum(e.mass) * e.prm[K.P_G]
     assert abs(e.f[:, 2].sum()) < 0.05 * weight
+    # the wall contacts as written: the floor's normal forces carry the weight, no lid contact,
+    # and the floor's friction forces stay within the Coulomb cone μ F_n
+    e.evaluate()
+    tab = e.wall_table()
+    fn = tab["wall_fn"][:, 0, 2] / e.force_n
+    assert abs(fn.sum() - weight) < 0.05 * weight
+    assert not tab["wall_contact"][:, 1].any()
+    ft = np.linalg.norm(tab["wall_ft"][:, 0], axis=1) / e.force_n
+    assert np.all(ft <= 0.5 * fn * (1 + 1e-9))
+    assert np.any(ft > 0)
