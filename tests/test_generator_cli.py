@@ -50,7 +50,8 @@ def test_bad_arguments_exit_2(tmp_path):
 def test_kill_then_ctrl_c_then_resume(tmp_path):
     out = tmp_path / "jam.h5"
     ckpt = tmp_path / "jam.h5.ckpt.h5"
-    args = ["--n", "2000", "--seed", "1", "--growth-rate", "0.1", "--checkpoint-interval", "0.3", "-o", "jam.h5"]
+    # growth rate 0.01: about 10 s of work, so that the kill and the Ctrl-C land mid-run
+    args = ["--n", "2000", "--seed", "1", "--growth-rate", "0.01", "--checkpoint-interval", "0.3", "-o", "jam.h5"]
     # 1. kill -9 after the first checkpoint: no output, a complete checkpoint
     p = start(args, tmp_path)
     wait_for(ckpt)
