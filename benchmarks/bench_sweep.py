@@ -5,7 +5,7 @@ What a user compares with: running the same runs one after another in a plain Py
 <2 minute CI target of ``sweeps/smoke.toml`` (``--smoke``).
 
     .venv/bin/python benchmarks/bench_sweep.py            # engine overhead only (~1 min)
-    .venv/bin/python benchmarks/bench_sweep.py --smoke    # + the real smoke sweep (~1 min)
+    .venv/bin/python benchmarks/bench_sweep.py --smoke    # + the real smoke sweep (~30 s)
     .venv/bin/python benchmarks/bench_sweep.py --seeds 4  # + the seeds knob: accuracy vs cost (~2 min)
     .venv/bin/python benchmarks/bench_sweep.py --single 2000   # + single N=2000 runs (~15 min)
 
