@@ -17,8 +17,11 @@ Arrays
 ------
 c : float64 (N, 3)  shell centres, wrapped into [0, L).
 rs : float64 (N,)   shell radii.
-nb_j : int32 (N, cap), nb_s : int8 (N, cap, 3), nb_n : int32 (N,)  neighbour lists.
+nb : int32 (N, cap), nb_n : int32 (N,)  neighbour lists, one packed entry per
+    neighbour: ``j << sb | code`` with the image ``s`` as ``code`` (see
+    :func:`image_code`), so a list row is one short run of int32.
 head : int32 (ncell,), nxt, prv, cell_of : int32 (N,)  the cell lists.
+:func:`find_neighbours` reports (j, s) unpacked (``out_j``, ``out_s``).
 """
 
 from __future__ import annotations
@@ -161,31 +164,35 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
 
 
 @njit(**JIT)
-def list_remove_all(j, i, nb_j, nb_s, nb_n):
-    """Remove every entry of particle i from j's neighbour list (swap with last)."""
+def image_code(sx, sy, sz, m):
+    """Code of the image (sx, sy, sz), |s_d| ≤ m, in [0, (2m+1)³).
+
+    The reversed image −s has code (2m+1)³ − 1 − code.
+    """
+    b = 2 * m + 1
+    return ((sx + m) * b + (sy + m)) * b + (sz + m)
+
+
+@njit(**JIT)
+def list_remove_all(j, i, nb, nb_n, sb):
+    """Remove every entry of particle i from j's packed list (swap with last)."""
     k = 0
     while k < nb_n[j]:
-        if nb_j[j, k] == i:
+        if (nb[j, k] >> sb) == i:
             last = nb_n[j] - 1
-            nb_j[j, k] = nb_j[j, last]
-            nb_s[j, k, 0] = nb_s[j, last, 0]
-            nb_s[j, k, 1] = nb_s[j, last, 1]
-            nb_s[j, k, 2] = nb_s[j, last, 2]
+            nb[j, k] = nb[j, last]
             nb_n[j] = last
         else:
             k += 1
 
 
 @njit(**JIT)
-def list_append(j, i, sx, sy, sz, nb_j, nb_s, nb_n):
-    """Append (i, s) to j's list; False if the list is full."""
+def list_append(j, e, nb, nb_n):
+    """Append the packed entry ``e`` to j's list; False if the list is full."""
     k = nb_n[j]
-    if k >= nb_j.shape[1]:
+    if k >= nb.shape[1]:
         return False
-    nb_j[j, k] = i
-    nb_s[j, k, 0] = sx
-    nb_s[j, k, 1] = sy
-    nb_s[j, k, 2] = sz
+    nb[j, k] = e
     nb_n[j] = k + 1
     return True
 

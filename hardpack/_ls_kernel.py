@@ -22,6 +22,10 @@ and moved in the calendar; a collision predicted with a partner that has
 changed course since (its collision counter moved) is stale and is predicted
 again when it comes up.  The hot loop calls no function that takes arrays
 except the calendar update: such calls cost more than the arithmetic here.
+Neighbour-list entries are packed int32 ``j << sb | code`` (image code of
+:func:`hardpack._ls_cells.image_code`, 5 bits in the cell mode), which keeps
+a particle's list in one cache line and limits N to 2^26 − 1
+(``hardpack.generator.MAX_N``).
 A prediction first gathers the neighbours' relative positions and velocities
 into small contiguous buffers and then computes all pair times in one
 branch-free loop that the compiler vectorises (bit-identical results, about
@@ -40,7 +44,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, list_append,
+from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, image_code, list_append,
                         list_remove_all)
 from ._ls_collide import escape_time, pair_time
 from ._ls_events import heap_set
@@ -117,8 +121,15 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     c = np.empty((n, 3))
     rs = np.empty(n)
     cnt = np.zeros(n, np.int64)
-    nb_j = np.empty((n, cap), np.int32)
-    nb_s = np.empty((n, cap, 3), np.int8)
+    # packed neighbour entries j << sb | image code, and the image offsets s∘L by code
+    mimg = 1 if use_cells else max(1, max(nimg[0], max(nimg[1], nimg[2])))
+    bimg = 2 * mimg + 1
+    ncode = bimg * bimg * bimg
+    sb = 1
+    while (1 << sb) < ncode:
+        sb += 1
+    cmask = (1 << sb) - 1
+    nb = np.empty((n, cap), np.int32)
     nb_n = np.zeros(n, np.int32)
     ncell = nc[0] * nc[1] * nc[2]
     head = np.full(ncell, -1, np.int32)
@@ -128,7 +139,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     hkey = np.zeros(n)
     ev_type = np.zeros(n, np.int8)
     ev_p = np.full(n, -1, np.int32)
-    ev_s = np.zeros((n, 3), np.int8)
+    ev_c = np.zeros(n, np.int32)
     ev_pc = np.zeros(n, np.int64)
     heap = np.empty(n, np.int32)
     where = np.empty(n, np.int32)
@@ -146,6 +157,14 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     L0 = box[0]
     L1 = box[1]
     L2 = box[2]
+    offs = np.empty((ncode, 3))
+    for sx in range(-mimg, mimg + 1):
+        for sy in range(-mimg, mimg + 1):
+            for sz in range(-mimg, mimg + 1):
+                code = image_code(sx, sy, sz, mimg)
+                offs[code, 0] = sx * L0
+                offs[code, 1] = sy * L1
+                offs[code, 2] = sz * L2
 
     # ---- build shells, cells and lists at t = 0; every particle starts with a
     # "predict" event at t = 0, so the one prediction site below serves all.
@@ -161,9 +180,11 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         if use_cells:
             cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
     for i in range(n):
-        m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, nb_j[i], nb_s[i])
+        m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, tmp_j, tmp_s)
         if m < 0:
             return OVERFLOW, 0.0, 0, 0, 0, 0.0
+        for k in range(m):
+            nb[i, k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
         nb_n[i] = m
         ev_type[i] = EV_PREDICT
         heap[i] = i
@@ -205,9 +226,10 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 xj0 = P[j, 0] + P[j, 4] * t
                 xj1 = P[j, 1] + P[j, 5] * t
                 xj2 = P[j, 2] + P[j, 6] * t
-                dx = xj0 + ev_s[i, 0] * L0 - xi0
-                dy = xj1 + ev_s[i, 1] * L1 - xi1
-                dz = xj2 + ev_s[i, 2] * L2 - xi2
+                code = ev_c[i]
+                dx = xj0 + offs[code, 0] - xi0
+                dy = xj1 + offs[code, 1] - xi1
+                dz = xj2 + offs[code, 2] - xi2
                 r = math.sqrt(dx * dx + dy * dy + dz * dz)
                 nx = dx / r
                 ny = dy / r
@@ -248,9 +270,9 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             # shell escape: rebuild i's shell at its current position
             nesc += 1
             for k in range(nb_n[i]):
-                jj = nb_j[i, k]
+                jj = nb[i, k] >> sb
                 if jj != i:
-                    list_remove_all(jj, i, nb_j, nb_s, nb_n)
+                    list_remove_all(jj, i, nb, nb_n, sb)
             nb_n[i] = 0
             for d in range(3):
                 L = box[d]
@@ -271,12 +293,10 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 return OVERFLOW, t, ncoll, nesc, nstale, virial
             for k in range(m):
                 jj = tmp_j[k]
-                nb_j[i, k] = jj
-                nb_s[i, k, 0] = tmp_s[k, 0]
-                nb_s[i, k, 1] = tmp_s[k, 1]
-                nb_s[i, k, 2] = tmp_s[k, 2]
+                code = image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
+                nb[i, k] = (jj << sb) | code
                 if jj != i:
-                    if not list_append(jj, i, -tmp_s[k, 0], -tmp_s[k, 1], -tmp_s[k, 2], nb_j, nb_s, nb_n):
+                    if not list_append(jj, (i << sb) | (ncode - 1 - code), nb, nb_n):
                         return OVERFLOW, t, ncoll, nesc, nstale, virial
             nb_n[i] = m
             cnt[i] += 1
@@ -299,10 +319,12 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             m = nb_n[p]
             # gather the neighbours' relative data into contiguous buffers ...
             for k in range(m):
-                jj = nb_j[p, k]
-                bdx[k] = P[jj, 0] + P[jj, 4] * t + nb_s[p, k, 0] * L0 - xp0
-                bdy[k] = P[jj, 1] + P[jj, 5] * t + nb_s[p, k, 1] * L1 - xp1
-                bdz[k] = P[jj, 2] + P[jj, 6] * t + nb_s[p, k, 2] * L2 - xp2
+                e = nb[p, k]
+                jj = e >> sb
+                code = e & cmask
+                bdx[k] = P[jj, 0] + P[jj, 4] * t + offs[code, 0] - xp0
+                bdy[k] = P[jj, 1] + P[jj, 5] * t + offs[code, 1] - xp1
+                bdz[k] = P[jj, 2] + P[jj, 6] * t + offs[code, 2] - xp2
                 bvx[k] = P[jj, 4] - vp0
                 bvy[k] = P[jj, 5] - vp1
                 bvz[k] = P[jj, 6] - vp2
@@ -335,12 +357,11 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                     best = tau
                     kbest = k
             if kbest >= 0:
-                jj = nb_j[p, kbest]
+                e = nb[p, kbest]
+                jj = e >> sb
                 ev_type[p] = EV_COLLISION
                 ev_p[p] = jj
-                ev_s[p, 0] = nb_s[p, kbest, 0]
-                ev_s[p, 1] = nb_s[p, kbest, 1]
-                ev_s[p, 2] = nb_s[p, kbest, 2]
+                ev_c[p] = e & cmask
                 ev_pc[p] = cnt[jj]
             else:
                 ev_type[p] = EV_ESCAPE

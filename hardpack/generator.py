@@ -65,6 +65,7 @@ STOP_REASONS = {
 }
 
 FCC_PHI = math.pi / math.sqrt(18.0)
+MAX_N = (1 << 26) - 1      # packed neighbour entries: index << 5 | image code in an int32
 SKIN = 0.25                # shell radius − sphere radius, in mean diameters
 WINDOW_GROWTH = 0.01       # largest relative growth of σ in one window
 OVERLAP_TOL = 1e-10        # input overlaps below this (relative to the pair's contact distance) are round-off
@@ -165,6 +166,9 @@ def _make_diameters(n, radii, polydispersity, size_ratio, rng):
     n = int(n)
     if n < 2:
         raise ValueError(f"n: need at least 2 spheres, got {n}")
+    if n > MAX_N:
+        raise ValueError(f"n: at most {MAX_N:,d} spheres (the kernel packs a sphere index and an "
+                         f"image code into one int32 neighbour entry), got {n:,d}")
     if size_ratio is not None:
         sr = _check_finite_positive("size_ratio", size_ratio)
         if sr < 1:
@@ -225,6 +229,9 @@ def init(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0, si
     n = a.shape[0]
     if n < 2:
         raise ValueError(f"radii: need at least 2 spheres, got {n}")
+    if n > MAX_N:
+        raise ValueError(f"n: at most {MAX_N:,d} spheres (the kernel packs a sphere index and an "
+                         f"image code into one int32 neighbour entry), got {n:,d}")
     if positions is not None:
         if radii is None or box is None:
             raise ValueError("positions: a given start needs radii and box as well")

@@ -53,6 +53,7 @@ def no_work(monkeypatch):
 
 @pytest.mark.parametrize("kwargs, field", [
     (dict(n=1), "n"),
+    (dict(n=G.MAX_N + 1), "n"),
     (dict(radii=[0.5, np.nan, 0.5]), "radii"),
     (dict(radii=[0.5, -0.1, 0.5]), "radii"),
     (dict(radii=[0.5, 0.0, 0.5]), "radii"),
