@@ -90,8 +90,10 @@ def peak_memory(n):
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     kb = int(out.stdout.strip().splitlines()[-1])
+    # baseline: the same interpreter with every generator kernel loaded (a tiny jam), so that the
+    # increment is the generator's own O(N) memory, not numba loading its cached machine code
     base = subprocess.run([sys.executable, "-c", "import resource,sys; sys.path.insert(0, %r); "
-                           "from hardpack import generator as G; import hardpack._ls_kernel; "
+                           "from hardpack import generator as G; G.generate(50, seed=1, progress=False); "
                            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)" % str(ROOT)],
                           capture_output=True, text=True, check=True)
     kb0 = int(base.stdout.strip().splitlines()[-1])
