@@ -68,6 +68,16 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     FRIC, ROLL, DMODE, BG, LOCAL, SERVO, GRAV = key
     ROT = FRIC or ROLL
 
+    @njit(inline="always", **JIT_FAST)
+    def normal_eta(cdamp, m, kn):
+        """Normal damping coefficient η of a contact with effective mass m and stiffness k_n
+        (DMODE is a compile-time constant of this kernel: the unused laws are not compiled)."""
+        if DMODE == 1:
+            return cdamp * m
+        if DMODE >= 2:
+            return cdamp * math.sqrt(m * kn)
+        return 0.0
+
     @njit(**JIT_FAST)
     def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
               start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft, rec_ov, rec_slide, rec_on,
@@ -210,11 +220,7 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                     u0 = vi0 - v[j, 0]
                     u1 = vi1 - v[j, 1]
                     u2 = vi2 - v[j, 2]
-                    eta = 0.0
-                    if DMODE == 1:
-                        eta = cdamp * mstar
-                    elif DMODE >= 2:
-                        eta = cdamp * math.sqrt(mstar * kn)
+                    eta = normal_eta(cdamp, mstar, kn)
                     if DMODE != 0:
                         vn_approach = u0 * n0 + u1 * n1 + u2 * n2
                         fn = fn + eta * vn_approach
@@ -368,11 +374,7 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                         sq = math.sqrt(Ri * delta)
                         kn = 2.0 * estar * sq
                         fn = (2.0 / 3.0) * kn * delta
-                        eta = 0.0
-                        if DMODE == 1:
-                            eta = cdamp * mi
-                        elif DMODE >= 2:
-                            eta = cdamp * math.sqrt(mi * kn)
+                        eta = normal_eta(cdamp, mi, kn)
                         if DMODE != 0:
                             fn -= eta * v[i, 2] * sgn
                             if fn < 0.0:

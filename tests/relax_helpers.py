@@ -39,3 +39,24 @@ def elastic_energy(eng):
     t = eng.evaluate()
     rstar = eng.R[t["i"]] * eng.R[t["j"]] / (eng.R[t["i"]] + eng.R[t["j"]])
     return float(np.sum(8.0 / 15.0 * ESTAR * np.sqrt(rstar) * t["overlap"] ** 2.5))
+
+
+def binary_restitution(damping, e_in, v, max_steps=400000):
+    """Measured restitution of a head-on collision of two equal grains (R = 0.5, reduced units).
+
+    The grains start 1e-9 apart and approach at relative speed ``v``; returns the relative
+    rebound speed over ``v`` once they have touched and separated again.
+    """
+    pos = [[5.0, 5.0, 5.0], [5.0, 5.0, 6.0 + 1e-9]]
+    e = engine(pos, [0.5, 0.5], [10.0] * 3, timestep__fraction=0.02, effects__hertz__damping=damping,
+               effects__hertz__restitution=e_in)
+    e.v[0] = [0, 0, v / 2]
+    e.v[1] = [0, 0, -v / 2]
+    touched = False
+    for _ in range(max_steps):
+        e.step(1)
+        gap = 1.0 - (e.x[1, 2] - e.x[0, 2])
+        touched |= gap > 0
+        if touched and gap <= 0:
+            return (e.v[1, 2] - e.v[0, 2]) / v
+    raise AssertionError("the grains did not separate")

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 from relax import _kernels_step as K
 from relax.protocols import random_dilute
-from relax_helpers import ESTAR, GSTAR, MAT, elastic_energy, engine, hertz_force
+from relax_helpers import ESTAR, GSTAR, MAT, binary_restitution, elastic_energy, engine, hertz_force
 
 BOX = [10.0, 10.0, 10.0]
 
@@ -104,21 +104,7 @@ def test_head_on_collision_matches_hertz_closed_form():
 
 def test_restitution_damping_is_speed_independent():
     """Hertz with η ∝ √(m* k_n) gives a restitution coefficient independent of impact speed."""
-    es = []
-    for v in (1e-4, 1e-2):
-        pos = [[5.0, 5.0, 5.0], [5.0, 5.0, 6.0 + 1e-9]]
-        e = engine(pos, [0.5, 0.5], BOX, timestep__fraction=0.02, effects__hertz__damping="restitution",
-                   effects__hertz__restitution=0.5)
-        e.v[0] = [0, 0, v / 2]
-        e.v[1] = [0, 0, -v / 2]
-        touched = False
-        for _ in range(200000):
-            e.step(1)
-            gap = 1.0 - (e.x[1, 2] - e.x[0, 2])
-            touched |= gap > 0
-            if touched and gap <= 0:
-                break
-        es.append((e.v[1, 2] - e.v[0, 2]) / v)
+    es = [binary_restitution("restitution", 0.5, v) for v in (1e-4, 1e-2)]
     # speed independence up to the time discretisation (dt differs relative to the contact time)
     assert_allclose(es[0], es[1], rtol=1e-2)
     assert 0.4 < es[0] < 0.6

@@ -14,24 +14,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from conftest import load_lammps
-from relax_helpers import MAT, engine
-
-
-def relax_restitution(e_in, v=1e-3):
-    pos = [[5.0, 5.0, 5.0], [5.0, 5.0, 6.0 + 1e-9]]
-    eng = engine(pos, [0.5, 0.5], [10.0] * 3, timestep__fraction=0.02, effects__hertz__damping="tsuji",
-                 effects__hertz__restitution=e_in)
-    eng.v[0] = [0, 0, v / 2]
-    eng.v[1] = [0, 0, -v / 2]
-    touched = False
-    for _ in range(100000):
-        eng.step(20)
-        gap = 1.0 - (eng.x[1, 2] - eng.x[0, 2])
-        touched |= gap > 0
-        if touched and gap <= 0:
-            break
-    assert touched and gap <= 0, "the grains did not separate"
-    return (eng.v[1, 2] - eng.v[0, 2]) / v
+from relax_helpers import MAT, binary_restitution
 
 
 def lammps_restitution(e_in, v=0.1):
@@ -63,7 +46,7 @@ def lammps_restitution(e_in, v=0.1):
 
 @pytest.mark.parametrize("e_in", [0.3, 0.8])
 def test_tsuji_damping_matches_lammps(e_in):
-    ours = relax_restitution(e_in)
+    ours = binary_restitution("tsuji", e_in, 1e-3)
     theirs = lammps_restitution(e_in)
     # both codes resolve the contact with hundreds of steps; the speed and time-step
     # dependence of the measured restitution is below 0.6 % here (1e-3 vs 1e-2 reduced speed)
