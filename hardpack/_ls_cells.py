@@ -26,9 +26,6 @@ head : int32 (ncell,), nxt, prv, cell_of : int32 (N,)  the cell lists.
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
 from numba import njit
 
 from ._numba import JIT
@@ -109,6 +106,18 @@ def shells_overlap(i, j, ox, oy, oz, ci0, ci1, ci2, cj0, cj1, cj2, ri, rj):
     return dx * dx + dy * dy + dz * dz < cut * cut
 
 
+@njit(inline="always", **JIT)
+def _emit(out_j, out_s, m, j, sx, sy, sz):
+    """Write neighbour (j, s) as entry m; the new count, or −1 if the buffers are full."""
+    if m >= out_j.shape[0]:
+        return -1
+    out_j[m] = j
+    out_s[m, 0] = sx
+    out_s[m, 1] = sy
+    out_s[m, 2] = sz
+    return m + 1
+
+
 @njit(**JIT)
 def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, out_s):
     """Collect every (j, s) whose shell overlaps shell i into ``out_j``/``out_s``.
@@ -116,7 +125,6 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
     Returns the count, or −1 if ``out_j`` is too small (the caller grows it).
     ``nimg`` is the largest |s| component to try in the small-box scan.
     """
-    cap = out_j.shape[0]
     m = 0
     if use_cells:
         cx = _coord(c[i, 0], clen[0], nc[0])
@@ -135,13 +143,9 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
                     while j >= 0:
                         if j != i and shells_overlap(i, j, ox, oy, oz, c[i, 0], c[i, 1], c[i, 2],
                                                      c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
-                            if m >= cap:
+                            m = _emit(out_j, out_s, m, j, sx, sy, sz)
+                            if m < 0:
                                 return -1
-                            out_j[m] = j
-                            out_s[m, 0] = sx
-                            out_s[m, 1] = sy
-                            out_s[m, 2] = sz
-                            m += 1
                         j = nxt[j]
     else:
         n = c.shape[0]
@@ -153,13 +157,9 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
                             continue
                         if shells_overlap(i, j, sx * box[0], sy * box[1], sz * box[2], c[i, 0], c[i, 1],
                                           c[i, 2], c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
-                            if m >= cap:
+                            m = _emit(out_j, out_s, m, j, sx, sy, sz)
+                            if m < 0:
                                 return -1
-                            out_j[m] = j
-                            out_s[m, 0] = sx
-                            out_s[m, 1] = sy
-                            out_s[m, 2] = sz
-                            m += 1
     return m
 
 
@@ -195,19 +195,3 @@ def list_append(j, e, nb, nb_n):
     nb[j, k] = e
     nb_n[j] = k + 1
     return True
-
-
-@njit(**JIT)
-def grid_shape(box, cell_min):
-    """Cells per direction (int64 (3,)) and their lengths for a minimum cell size."""
-    nc = np.empty(3, np.int64)
-    clen = np.empty(3)
-    for d in range(3):
-        k = int(math.floor(box[d] / cell_min))
-        if k < 1:
-            k = 1
-        if k > 1024:
-            k = 1024
-        nc[d] = k
-        clen[d] = box[d] / k
-    return nc, clen

@@ -86,6 +86,15 @@ def _check_finite_positive(name, value, allow_zero=False, allow_none=True):
     return v
 
 
+def _check_count(name, n):
+    """The number of spheres must be 2 … MAX_N (field ``name`` in the message)."""
+    if n < 2:
+        raise ValueError(f"{name}: need at least 2 spheres, got {n}")
+    if n > MAX_N:
+        raise ValueError(f"{name}: at most {MAX_N:,d} spheres (the kernel packs a sphere index and an "
+                         f"image code into one int32 neighbour entry), got {n:,d}")
+
+
 def _images_pairs(pos, radii, box, max_gap_abs):
     """All (i, j, gap) with gap ≤ max_gap_abs over every periodic image (small boxes; O(N²))."""
     n = pos.shape[0]
@@ -164,11 +173,7 @@ def _make_diameters(n, radii, polydispersity, size_ratio, rng):
     if isinstance(n, bool) or int(n) != n:
         raise TypeError(f"n: expected an integer, got {n!r}")
     n = int(n)
-    if n < 2:
-        raise ValueError(f"n: need at least 2 spheres, got {n}")
-    if n > MAX_N:
-        raise ValueError(f"n: at most {MAX_N:,d} spheres (the kernel packs a sphere index and an "
-                         f"image code into one int32 neighbour entry), got {n:,d}")
+    _check_count("n", n)
     if size_ratio is not None:
         sr = _check_finite_positive("size_ratio", size_ratio)
         if sr < 1:
@@ -227,11 +232,7 @@ def init(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0, si
     rng = np.random.default_rng(int(seed))
     a, dscale = _make_diameters(n, radii, polydispersity, size_ratio, rng)
     n = a.shape[0]
-    if n < 2:
-        raise ValueError(f"radii: need at least 2 spheres, got {n}")
-    if n > MAX_N:
-        raise ValueError(f"n: at most {MAX_N:,d} spheres (the kernel packs a sphere index and an "
-                         f"image code into one int32 neighbour entry), got {n:,d}")
+    _check_count("radii", n)
     if positions is not None:
         if radii is None or box is None:
             raise ValueError("positions: a given start needs radii and box as well")

@@ -66,6 +66,17 @@ def _add_if_near(i, j, x, R, box, periodic, skin, nbj, nbs, k):
     return k
 
 
+@njit(**JIT, inline="always")
+def _neighbour_cell(c, nc, periodic):
+    """A neighbour cell coordinate c ∈ [−1, nc] along one axis: wrapped if the axis is
+    periodic, −1 if it lies beyond a wall."""
+    if c < 0 or c >= nc:
+        if not periodic:
+            return -1
+        return c % nc
+    return c
+
+
 @njit(**JIT)
 def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
     """Fill a half neighbour list.
@@ -125,23 +136,17 @@ def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
     for i in range(n):
         start[i] = k
         for a in range(-1, 2):
-            ca = cidx[i, 0] + a
-            if ca < 0 or ca >= nc[0]:
-                if not periodic[0]:
-                    continue
-                ca = ca % nc[0]
+            ca = _neighbour_cell(cidx[i, 0] + a, nc[0], periodic[0])
+            if ca < 0:
+                continue
             for b in range(-1, 2):
-                cb = cidx[i, 1] + b
-                if cb < 0 or cb >= nc[1]:
-                    if not periodic[1]:
-                        continue
-                    cb = cb % nc[1]
+                cb = _neighbour_cell(cidx[i, 1] + b, nc[1], periodic[1])
+                if cb < 0:
+                    continue
                 for e in range(-1, 2):
-                    ce = cidx[i, 2] + e
-                    if ce < 0 or ce >= nc[2]:
-                        if not periodic[2]:
-                            continue
-                        ce = ce % nc[2]
+                    ce = _neighbour_cell(cidx[i, 2] + e, nc[2], periodic[2])
+                    if ce < 0:
+                        continue
                     if nc[0] == 1 and a != 0 or nc[1] == 1 and b != 0 or nc[2] == 1 and e != 0:
                         continue
                     j = head[(ca * nc[1] + cb) * nc[2] + ce]

@@ -78,6 +78,20 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
             return cdamp * math.sqrt(m * kn)
         return 0.0
 
+    @njit(inline="always", **JIT_FAST)
+    def kick(u, force, inv_mass, dt, alpha, gdamp):
+        """One velocity component (or spin component) after a kick of dt: Cundall local
+        damping of the force (LOCAL), then background damping at rate gdamp (BG)."""
+        if LOCAL:
+            if u > 0.0:
+                force -= alpha * abs(force)
+            elif u < 0.0:
+                force += alpha * abs(force)
+        u = u + force * inv_mass * dt
+        if BG:
+            u = u / (1.0 + gdamp * dt)
+        return u
+
     @njit(**JIT_FAST)
     def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
               start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft, rec_ov, rec_slide, rec_on,
@@ -448,32 +462,14 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
             for i in range(n):
                 im = inv_m[i]
                 for d in range(3):
-                    fa = f[i, d]
-                    vv = v[i, d]
-                    if LOCAL:
-                        if vv > 0.0:
-                            fa -= alpha * abs(fa)
-                        elif vv < 0.0:
-                            fa += alpha * abs(fa)
-                    vv = vv + fa * im * dt
-                    if BG:
-                        vv = vv / (1.0 + gbg * dt)
+                    vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
                     v[i, d] = vv
                     x[i, d] += vv * dt
                     ke += vv * vv / im
                 if ROT:
                     iI = inv_I[i]
                     for d in range(3):
-                        ta = tq[i, d]
-                        ww = w[i, d]
-                        if LOCAL:
-                            if ww > 0.0:
-                                ta -= alpha * abs(ta)
-                            elif ww < 0.0:
-                                ta += alpha * abs(ta)
-                        ww = ww + ta * iI * dt
-                        if BG:
-                            ww = ww / (1.0 + grot * dt)
+                        ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
                         w[i, d] = ww
                         ke += ww * ww / iI
             if not math.isfinite(ke):
