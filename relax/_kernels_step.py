@@ -28,6 +28,7 @@ from numba import njit
 
 from hardpack._numba import JIT_FAST
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
+from ._kernels_pairs import N_PF, PF_MAXOV, PF_NC, PF_OM2, PF_SUMFN, PF_VIR, make_normal_eta, make_pair_forces
 
 # prm indices
 P_ESTAR, P_G8, P_MU, P_DAMP, P_XT, P_MUR, P_GBG, P_GROT, P_ALPHA, P_PT, P_EDOT, P_GAIN, P_G, \
@@ -68,15 +69,9 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     FRIC, ROLL, DMODE, BG, LOCAL, SERVO, GRAV = key
     ROT = FRIC or ROLL
 
-    @njit(inline="always", **JIT_FAST)
-    def normal_eta(cdamp, m, kn):
-        """Normal damping coefficient η of a contact with effective mass m and stiffness k_n
-        (DMODE is a compile-time constant of this kernel: the unused laws are not compiled)."""
-        if DMODE == 1:
-            return cdamp * m
-        if DMODE >= 2:
-            return cdamp * math.sqrt(m * kn)
-        return 0.0
+    normal_eta = make_normal_eta(DMODE)
+    pairs = make_pair_forces(FRIC, ROLL, DMODE, False)
+    pairs_rec = make_pair_forces(FRIC, ROLL, DMODE, True)
 
     @njit(inline="always", **JIT_FAST)
     def kick(u, force, inv_mass, dt, alpha, gdamp):
@@ -123,6 +118,7 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
         P = 0.0
         edot = 0.0
         sq_inv_m = np.sqrt(inv_m)
+        pf = np.empty(N_PF)
         for s in range(nsteps + 1):
             # ---------------------------------------------- neighbour list
             sc0 = box[0] / box_ref[0]
@@ -164,202 +160,20 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
             hdt = prm[P_PENDING]
             prm[P_PENDING] = 0.0
             rec = record and s == nsteps
-            f[:] = 0.0
-            if ROT:
-                tq[:] = 0.0
-            stiff[:] = 0.0
-            vir = 0.0
-            sumfn = 0.0
-            ncont = 0
-            maxov = 0.0
-            om2 = 0.0
-            for i in range(n):
-                xi0 = x[i, 0]
-                xi1 = x[i, 1]
-                xi2 = x[i, 2]
-                Ri = R[i]
-                vi0 = v[i, 0]
-                vi1 = v[i, 1]
-                vi2 = v[i, 2]
-                wi0 = 0.0
-                wi1 = 0.0
-                wi2 = 0.0
-                if ROT:
-                    wi0 = w[i, 0]
-                    wi1 = w[i, 1]
-                    wi2 = w[i, 2]
-                mi_inv = inv_m[i]
-                sqi = sq_inv_m[i]
-                # accumulators for grain i (written once per i)
-                fa0 = 0.0
-                fa1 = 0.0
-                fa2 = 0.0
-                ta0 = 0.0
-                ta1 = 0.0
-                ta2 = 0.0
-                sa = 0.0
-                for k in range(start[i], start[i + 1]):
-                    j = nbj[k]
-                    dx0 = x[j, 0] + nbs[k, 0] * box[0] - xi0
-                    dx1 = x[j, 1] + nbs[k, 1] * box[1] - xi1
-                    dx2 = x[j, 2] + nbs[k, 2] * box[2] - xi2
-                    r2 = dx0 * dx0 + dx1 * dx1 + dx2 * dx2
-                    Rj = R[j]
-                    sig = Ri + Rj
-                    if r2 >= sig * sig:
-                        if FRIC:
-                            if hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
-                                hist[k, 0] = 0.0
-                                hist[k, 1] = 0.0
-                                hist[k, 2] = 0.0
-                        if rec:
-                            rec_on[k] = False
-                        continue
-                    r = math.sqrt(r2)
-                    inv_r = 1.0 / r
-                    n0 = dx0 * inv_r
-                    n1 = dx1 * inv_r
-                    n2 = dx2 * inv_r
-                    delta = sig - r
-                    rstar = Ri * Rj / sig
-                    sq = math.sqrt(rstar * delta)
-                    kn = 2.0 * estar * sq
-                    fn = (2.0 / 3.0) * kn * delta
-                    ov = delta / sig
-                    if ov > maxov:
-                        maxov = ov
-                    mj_inv = inv_m[j]
-                    mstar = 1.0 / (mi_inv + mj_inv)
-                    # relative velocity v_i - v_j (+ rotation), normal part
-                    u0 = vi0 - v[j, 0]
-                    u1 = vi1 - v[j, 1]
-                    u2 = vi2 - v[j, 2]
-                    eta = normal_eta(cdamp, mstar, kn)
-                    if DMODE != 0:
-                        vn_approach = u0 * n0 + u1 * n1 + u2 * n2
-                        fn = fn + eta * vn_approach
-                        if fn < 0.0:
-                            fn = 0.0
-                    # normal force on i: -fn n
-                    fi0 = -fn * n0
-                    fi1 = -fn * n1
-                    fi2 = -fn * n2
-                    kk = kn
-                    slide = False
-                    if FRIC:
-                        kt = g8 * sq
-                        kk += 3.5 * kt
-                        a0 = Ri * wi0 + Rj * w[j, 0]
-                        a1 = Ri * wi1 + Rj * w[j, 1]
-                        a2 = Ri * wi2 + Rj * w[j, 2]
-                        # u += a x n
-                        c0 = u0 + a1 * n2 - a2 * n1
-                        c1 = u1 + a2 * n0 - a0 * n2
-                        c2 = u2 + a0 * n1 - a1 * n0
-                        cn = c0 * n0 + c1 * n1 + c2 * n2
-                        vt0 = c0 - cn * n0
-                        vt1 = c1 - cn * n1
-                        vt2 = c2 - cn * n2
-                        h0 = hist[k, 0]
-                        h1 = hist[k, 1]
-                        h2 = hist[k, 2]
-                        hm2 = h0 * h0 + h1 * h1 + h2 * h2
-                        if hm2 > 0.0:
-                            hn = h0 * n0 + h1 * n1 + h2 * n2
-                            # project into the tangent plane and restore the length:
-                            # |ξ|²/|ξ_p|² = hm2/(hm2 - hn²), sqrt ≈ 1 + hn²/(2 hm2) to O(hn⁴)
-                            sc = 1.0 + 0.5 * hn * hn / hm2
-                            h0 = (h0 - hn * n0) * sc
-                            h1 = (h1 - hn * n1) * sc
-                            h2 = (h2 - hn * n2) * sc
-                        h0 += vt0 * hdt
-                        h1 += vt1 * hdt
-                        h2 += vt2 * hdt
-                        etat = xt * eta
-                        ft0 = -kt * h0 - etat * vt0
-                        ft1 = -kt * h1 - etat * vt1
-                        ft2 = -kt * h2 - etat * vt2
-                        ftm2 = ft0 * ft0 + ft1 * ft1 + ft2 * ft2
-                        cap_t = mu * fn
-                        if ftm2 > cap_t * cap_t:
-                            slide = True
-                            sc = cap_t / math.sqrt(ftm2)
-                            ft0 *= sc
-                            ft1 *= sc
-                            ft2 *= sc
-                            ik = 1.0 / kt
-                            h0 = -(ft0 + etat * vt0) * ik
-                            h1 = -(ft1 + etat * vt1) * ik
-                            h2 = -(ft2 + etat * vt2) * ik
-                        hist[k, 0] = h0
-                        hist[k, 1] = h1
-                        hist[k, 2] = h2
-                        fi0 += ft0
-                        fi1 += ft1
-                        fi2 += ft2
-                        # torques: R_i n x ft on i, R_j n x ft on j
-                        t0 = n1 * ft2 - n2 * ft1
-                        t1 = n2 * ft0 - n0 * ft2
-                        t2 = n0 * ft1 - n1 * ft0
-                        ta0 += Ri * t0
-                        ta1 += Ri * t1
-                        ta2 += Ri * t2
-                        tq[j, 0] += Rj * t0
-                        tq[j, 1] += Rj * t1
-                        tq[j, 2] += Rj * t2
-                        if rec:
-                            rec_ft[k, 0] = -ft0
-                            rec_ft[k, 1] = -ft1
-                            rec_ft[k, 2] = -ft2
-                    if ROLL:
-                        q0 = wi0 - w[j, 0]
-                        q1 = wi1 - w[j, 1]
-                        q2 = wi2 - w[j, 2]
-                        qn = q0 * n0 + q1 * n1 + q2 * n2
-                        q0 -= qn * n0
-                        q1 -= qn * n1
-                        q2 -= qn * n2
-                        qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
-                        if qm < weps:
-                            qm = weps
-                        mr = mur * rstar * fn / qm
-                        ta0 -= mr * q0
-                        ta1 -= mr * q1
-                        ta2 -= mr * q2
-                        tq[j, 0] += mr * q0
-                        tq[j, 1] += mr * q1
-                        tq[j, 2] += mr * q2
-                    fa0 += fi0
-                    fa1 += fi1
-                    fa2 += fi2
-                    f[j, 0] -= fi0
-                    f[j, 1] -= fi1
-                    f[j, 2] -= fi2
-                    sqm = sqi * sq_inv_m[j]
-                    sa += kk * (mi_inv + sqm)
-                    stiff[j] += kk * (mj_inv + sqm)
-                    vir += fn * r
-                    sumfn += fn
-                    ncont += 1
-                    if rec:
-                        rec_on[k] = True
-                        rec_fn[k, 0] = fn * n0
-                        rec_fn[k, 1] = fn * n1
-                        rec_fn[k, 2] = fn * n2
-                        rec_ov[k] = delta
-                        rec_slide[k] = slide
-                f[i, 0] += fa0
-                f[i, 1] += fa1
-                f[i, 2] += fa2
-                # half list: rows > i only touch j > i, so stiff[i] is final here
-                si = stiff[i] + sa
-                stiff[i] = si
-                if si > om2:
-                    om2 = si
-                if ROT:
-                    tq[i, 0] += ta0
-                    tq[i, 1] += ta1
-                    tq[i, 2] += ta2
+            # flat views for the pair loop (see relax._kernels_pairs)
+            flat = (x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1),
+                    R, inv_m, sq_inv_m, box, start, nbj, nbs.reshape(-1), hist.reshape(-1), stiff,
+                    rec_fn.reshape(-1), rec_ft.reshape(-1), rec_ov, rec_slide, rec_on,
+                    estar, g8, mu, cdamp, xt, mur, weps, hdt, pf)
+            if rec:
+                pairs_rec(*flat)
+            else:
+                pairs(*flat)
+            vir = pf[PF_VIR]
+            sumfn = pf[PF_SUMFN]
+            ncont = int(pf[PF_NC])
+            maxov = pf[PF_MAXOV]
+            om2 = pf[PF_OM2]
             nwall = 0
             if GRAV:
                 # flat walls z = 0 (side 0, normal +z into the grain) and z = L_z (side 1, −z):
