@@ -28,10 +28,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._numba import JIT
+from ._numba import JIT_HELPER
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def _coord(x, clen, nc):
     """Cell coordinate of x ∈ [0, L) along one axis, kept in [0, nc) against round-off."""
     k = int(x / clen)
@@ -42,7 +42,7 @@ def _coord(x, clen, nc):
     return k
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def _wrap_cell(k, nc):
     """A neighbour cell coordinate k ∈ [−1, nc] wrapped into [0, nc), and its image shift."""
     if k < 0:
@@ -52,7 +52,7 @@ def _wrap_cell(k, nc):
     return k, 0
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def cell_index(c, i, nc, clen):
     """Linear index of the cell holding shell centre ``c[i]``."""
     ix = _coord(c[i, 0], clen[0], nc[0])
@@ -61,7 +61,7 @@ def cell_index(c, i, nc, clen):
     return (ix * nc[1] + iy) * nc[2] + iz
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def cell_insert(i, cell, head, nxt, prv, cell_of):
     h = head[cell]
     nxt[i] = h
@@ -72,7 +72,7 @@ def cell_insert(i, cell, head, nxt, prv, cell_of):
     cell_of[i] = cell
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def cell_remove(i, head, nxt, prv, cell_of):
     cell = cell_of[i]
     p = prv[i]
@@ -86,7 +86,7 @@ def cell_remove(i, head, nxt, prv, cell_of):
     cell_of[i] = -1
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def shells_overlap(i, j, ox, oy, oz, ci0, ci1, ci2, cj0, cj1, cj2, ri, rj):
     """Whether shell j, seen shifted by the image offset (ox, oy, oz) from i, overlaps shell i.
 
@@ -106,7 +106,7 @@ def shells_overlap(i, j, ox, oy, oz, ci0, ci1, ci2, cj0, cj1, cj2, ri, rj):
     return dx * dx + dy * dy + dz * dz < cut * cut
 
 
-@njit(inline="always", **JIT)
+@njit(inline="always", **JIT_HELPER)
 def _emit(out_j, out_s, m, j, sx, sy, sz):
     """Write neighbour (j, s) as entry m; the new count, or −1 if the buffers are full."""
     if m >= out_j.shape[0]:
@@ -118,7 +118,7 @@ def _emit(out_j, out_s, m, j, sx, sy, sz):
     return m + 1
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, out_s):
     """Collect every (j, s) whose shell overlaps shell i into ``out_j``/``out_s``.
 
@@ -163,7 +163,7 @@ def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, 
     return m
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def image_code(sx, sy, sz, m):
     """Code of the image (sx, sy, sz), |s_d| ≤ m, in [0, (2m+1)³).
 
@@ -173,7 +173,7 @@ def image_code(sx, sy, sz, m):
     return ((sx + m) * b + (sy + m)) * b + (sz + m)
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def list_remove_all(j, i, nb, nb_n, sb):
     """Remove every entry of particle i from j's packed list (swap with last)."""
     k = 0
@@ -186,7 +186,7 @@ def list_remove_all(j, i, nb, nb_n, sb):
             k += 1
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def list_append(j, e, nb, nb_n):
     """Append the packed entry ``e`` to j's list; False if the list is full."""
     k = nb_n[j]

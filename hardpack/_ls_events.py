@@ -10,21 +10,23 @@ the particle id (about 10 % of the generator's time at N = 10^4).
 Arrays
 ------
 heap : int32 (N,)    particle ids in heap order; ``heap[0]`` has the earliest event.
-hkey : float64 (N,)  event time of ``heap[pos]`` (the heap key), in heap order.
+hkey : float64 (N + 1,)  event time of ``heap[pos]`` (the heap key), in heap order;
+                     ``hkey[N] = inf`` pads the missing right child of the last parent,
+                     so that choosing the smaller child needs no branch (+3 % at N = 10^4).
 where : int32 (N,)   position of each particle in ``heap``.
 
 Any permutation of the particles with equal keys is a valid heap, so a
-calendar starts as ``heap = where = arange(N)`` with ``hkey = 0``.
+calendar starts as ``heap = where = arange(N)`` with ``hkey[:N] = 0``.
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from ._numba import JIT
+from ._numba import JIT_HELPER
 
 
-@njit(**JIT)
+@njit(**JIT_HELPER)
 def heap_set(heap, where, hkey, i, k):
     """Give particle ``i`` the event time ``k`` and restore heap order (O(log N))."""
     pos = where[i]
@@ -41,17 +43,14 @@ def heap_set(heap, where, hkey, i, k):
             where[p] = pos
             pos = parent
     else:
-        while True:                         # sift down
+        while True:                         # sift down; hkey[n] = inf pads a missing child
             child = 2 * pos + 1
             if child >= n:
                 break
             kc = hkey[child]
-            r = child + 1
-            if r < n:
-                kr = hkey[r]
-                if kr < kc:
-                    child = r
-                    kc = kr
+            kr = hkey[child + 1]
+            child += kr < kc                # branch-free choice of the smaller child
+            kc = min(kc, kr)
             if kc >= k:
                 break
             c = heap[child]

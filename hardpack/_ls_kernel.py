@@ -136,7 +136,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     nxt = np.full(n, -1, np.int32)
     prv = np.full(n, -1, np.int32)
     cell_of = np.full(n, -1, np.int32)
-    hkey = np.zeros(n)
+    hkey = np.zeros(n + 1)
+    hkey[n] = INF                # pad: see hardpack._ls_events
     ev_type = np.zeros(n, np.int8)
     ev_p = np.full(n, -1, np.int32)
     ev_c = np.zeros(n, np.int32)

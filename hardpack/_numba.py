@@ -14,7 +14,15 @@ here so that caching and floating-point semantics are uniform:
   contact.  ``JIT_FAST`` allows only fused multiply-add (``"contract"``) and
   approximate reciprocals (``"arcp"``) -- never ``nnan``/``ninf`` -- for
   arithmetic kernels where those rewrites are harmless.
+- ``JIT_HELPER`` is ``JIT`` without numba's reference counting, for small
+  helpers that take arrays, never allocate, and are called from hot loops
+  (the LS kernel's cell and neighbour-list updates).  A numba function
+  increments and decrements the reference count of every array argument on
+  entry and exit, with atomic instructions and a call each; in the LS kernel
+  that was 7 % of the time at N = 10^4.  A helper compiled with this option
+  that tried to allocate would fail to compile, not misbehave.
 """
 
 JIT = dict(cache=True, nogil=True, error_model="numpy")
 JIT_FAST = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
+JIT_HELPER = dict(JIT, _nrt=False)

@@ -1,12 +1,14 @@
 """The indexed binary heap of the event calendar against a sort."""
 
 import numpy as np
+import pytest
 
 from hardpack._ls_events import heap_set
 
 
 def check_heap(heap, where, hkey, key):
     n = heap.shape[0]
+    assert hkey[n] == np.inf                   # the pad stays in place
     for pos in range(n):
         assert where[heap[pos]] == pos
         assert hkey[pos] == key[heap[pos]]
@@ -15,12 +17,13 @@ def check_heap(heap, where, hkey, key):
                 assert hkey[pos] <= hkey[c]
 
 
-def test_heap_set_keeps_order_and_minimum(rng):
-    n = 257
+@pytest.mark.parametrize("n", [256, 257])      # the last parent with one child, and with two
+def test_heap_set_keeps_order_and_minimum(rng, n):
     key = np.zeros(n)                      # the calendar's start: every key 0, identity order
     heap = np.arange(n, dtype=np.int32)
     where = np.arange(n, dtype=np.int32)
-    hkey = np.zeros(n)
+    hkey = np.zeros(n + 1)
+    hkey[n] = np.inf                       # the pad after the last entry
     check_heap(heap, where, hkey, key)
     for step in range(3000):
         # first give every particle a key (as the generator's "predict" events do), then
