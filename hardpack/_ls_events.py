@@ -21,42 +21,51 @@ calendar starts as ``heap = where = arange(N)`` with ``hkey[:N] = 0``.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from ._numba import JIT_HELPER
 
 
+# unsigned constants: numba wraps negative signed indices (a select and the array's length
+# kept live per access); uint64 indices skip that (+6 % for the whole kernel at N = 10^4).
+# A uint64 mixed with a signed int is promoted to float, hence these.
+U0 = np.uint64(0)
+U1 = np.uint64(1)
+U2 = np.uint64(2)
+
+
 @njit(**JIT_HELPER)
 def heap_set(heap, where, hkey, i, k):
     """Give particle ``i`` the event time ``k`` and restore heap order (O(log N))."""
-    pos = where[i]
-    n = heap.shape[0]
-    if pos > 0 and hkey[(pos - 1) >> 1] > k:
-        while pos > 0:                      # sift up
-            parent = (pos - 1) >> 1
+    pos = np.uint64(where[i])
+    n = np.uint64(heap.shape[0])
+    if pos > U0 and hkey[(pos - U1) >> U1] > k:
+        while pos > U0:                     # sift up
+            parent = (pos - U1) >> U1
             kp = hkey[parent]
             if kp <= k:
                 break
             p = heap[parent]
             hkey[pos] = kp
             heap[pos] = p
-            where[p] = pos
+            where[np.uint64(p)] = pos
             pos = parent
     else:
         while True:                         # sift down; hkey[n] = inf pads a missing child
-            child = 2 * pos + 1
+            child = U2 * pos + U1
             if child >= n:
                 break
             kc = hkey[child]
-            kr = hkey[child + 1]
-            child += kr < kc                # branch-free choice of the smaller child
+            kr = hkey[child + U1]
+            child += np.uint64(kr < kc)     # branch-free choice of the smaller child
             kc = min(kc, kr)
             if kc >= k:
                 break
             c = heap[child]
             hkey[pos] = kc
             heap[pos] = c
-            where[c] = pos
+            where[np.uint64(c)] = pos
             pos = child
     hkey[pos] = k
     heap[pos] = i

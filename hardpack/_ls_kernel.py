@@ -191,6 +191,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         heap[i] = i
         where[i] = i
 
+    usb = np.uint64(sb)
+    ucmask = np.uint64(cmask)
     ncoll = 0
     nesc = 0
     nstale = 0
@@ -320,9 +322,9 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             m = nb_n[p]
             # gather the neighbours' relative data into contiguous buffers ...
             for k in range(m):
-                e = nb[p, k]
-                jj = e >> sb
-                code = e & cmask
+                e = np.uint64(np.uint32(nb[p, k]))      # unsigned: no index wrap-around
+                jj = e >> usb
+                code = e & ucmask
                 bdx[k] = P[jj, 0] + P[jj, 4] * t + offs[code, 0] - xp0
                 bdy[k] = P[jj, 1] + P[jj, 5] * t + offs[code, 1] - xp1
                 bdz[k] = P[jj, 2] + P[jj, 6] * t + offs[code, 2] - xp2

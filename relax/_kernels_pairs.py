@@ -33,10 +33,6 @@ ONE = np.uint64(1)
 TWO = np.uint64(2)
 THREE = np.uint64(3)
 
-# slots of the ``out`` vector of a pair-force call
-PF_VIR, PF_SUMFN, PF_NC, PF_MAXOV, PF_OM2 = range(5)
-N_PF = 5
-
 _CACHE: dict = {}
 
 
@@ -86,12 +82,13 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
     callable
         ``pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj,
         nbs, hist, stiff, rec_fn, rec_ft, rec_ov, rec_slide, rec_on, estar,
-        g8, mu, cdamp, xt, mur, weps, hdt, out) -> None``.  ``x, v, w, f, tq,
+        g8, mu, cdamp, xt, mur, weps, hdt) -> (virial, sum_fn, n_contacts, max_overlap,
+        max_omega2)``.  ``x, v, w, f, tq,
         nbs, hist, rec_fn, rec_ft`` are the flattened (·, 3) arrays of
         :func:`relax._kernels_step.make_chunk`; ``f``, ``tq`` and ``stiff``
         are overwritten with the pair forces, torques and Gershgorin row sums
-        (ω² bound per grain).  ``out[PF_*]`` receives the virial Σ F_n r, Σ F_n,
-        the number of contacts, the largest overlap δ/σ and max_i ω_i².
+        (ω² bound per grain).  Returned: the virial Σ F_n r, Σ F_n, the number
+        of contacts, the largest overlap δ/σ and max_i ω_i².
     """
     key = (bool(fric), bool(roll), int(dmode), bool(rec))
     if key in _CACHE:
@@ -103,7 +100,7 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
     @njit(**JIT_FAST)
     def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, stiff,
                     rec_fn, rec_ft, rec_ov, rec_slide, rec_on, estar, g8, mu, cdamp, xt, mur, weps,
-                    hdt, out):
+                    hdt):
         n = R.shape[0]
         f[:] = 0.0
         if ROT:
@@ -306,11 +303,7 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
                 tq[i3 + ONE] += ta1
                 tq[i3 + TWO] += ta2
 
-        out[PF_VIR] = vir
-        out[PF_SUMFN] = sumfn
-        out[PF_NC] = ncont
-        out[PF_MAXOV] = maxov
-        out[PF_OM2] = om2
+        return vir, sumfn, ncont, maxov, om2
 
     _CACHE[key] = pair_forces
     return pair_forces

@@ -28,7 +28,7 @@ from numba import njit
 
 from hardpack._numba import JIT_FAST
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
-from ._kernels_pairs import N_PF, PF_MAXOV, PF_NC, PF_OM2, PF_SUMFN, PF_VIR, make_normal_eta, make_pair_forces
+from ._kernels_pairs import make_normal_eta, make_pair_forces
 
 # prm indices
 P_ESTAR, P_G8, P_MU, P_DAMP, P_XT, P_MUR, P_GBG, P_GROT, P_ALPHA, P_PT, P_EDOT, P_GAIN, P_G, \
@@ -118,7 +118,6 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
         P = 0.0
         edot = 0.0
         sq_inv_m = np.sqrt(inv_m)
-        pf = np.empty(N_PF)
         for s in range(nsteps + 1):
             # ---------------------------------------------- neighbour list
             sc0 = box[0] / box_ref[0]
@@ -164,16 +163,11 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
             flat = (x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1),
                     R, inv_m, sq_inv_m, box, start, nbj, nbs.reshape(-1), hist.reshape(-1), stiff,
                     rec_fn.reshape(-1), rec_ft.reshape(-1), rec_ov, rec_slide, rec_on,
-                    estar, g8, mu, cdamp, xt, mur, weps, hdt, pf)
+                    estar, g8, mu, cdamp, xt, mur, weps, hdt)
             if rec:
-                pairs_rec(*flat)
+                vir, sumfn, ncont, maxov, om2 = pairs_rec(*flat)
             else:
-                pairs(*flat)
-            vir = pf[PF_VIR]
-            sumfn = pf[PF_SUMFN]
-            ncont = int(pf[PF_NC])
-            maxov = pf[PF_MAXOV]
-            om2 = pf[PF_OM2]
+                vir, sumfn, ncont, maxov, om2 = pairs(*flat)
             nwall = 0
             if GRAV:
                 # flat walls z = 0 (side 0, normal +z into the grain) and z = L_z (side 1, −z):
