@@ -1,4 +1,4 @@
-"""Event calendar: an indexed binary min-heap with one entry per particle.
+"""Event calendar: an indexed 4-ary min-heap with one entry per particle.
 
 Each particle holds exactly one pending event (its earliest predicted
 collision or neighbour-shell escape; Smallenburg's "single event" scheme),
@@ -7,13 +7,23 @@ stored in heap order beside the particle ids, so that sifting compares
 neighbouring entries of one array instead of looking each time up through
 the particle id (about 10 % of the generator's time at N = 10^4).
 
+Why 4-ary: an update of the earliest event (the commonest one) sifts a key
+from the root down to near the bottom, one dependent load per level.  Four
+children per node halve the levels (7 instead of 14 at N = 10^4); the four
+keys of a node's children are adjacent, so a level costs one cache line, and
+the smallest of them is found without branches.  Measured against the binary
+heap at N = 10^4 (φ = 0.5 fluid): +6 to +10 % for the whole generator.  The
+order of exactly equal event times differs from a binary heap's, so results
+match the binary-heap kernel statistically, not bit for bit.
+
 Arrays
 ------
-heap : int32 (N,)    particle ids in heap order; ``heap[0]`` has the earliest event.
-hkey : float64 (N + 1,)  event time of ``heap[pos]`` (the heap key), in heap order;
-                     ``hkey[N] = inf`` pads the missing right child of the last parent,
-                     so that choosing the smaller child needs no branch (+3 % at N = 10^4).
-where : int32 (N,)   position of each particle in ``heap``.
+heap : int32 (N,)        particle ids in heap order; ``heap[0]`` has the earliest event;
+                         the children of position p are 4p + 1 … 4p + 4.
+hkey : float64 (N + 3,)  event time of ``heap[pos]`` (the heap key), in heap order;
+                         ``hkey[N:] = inf`` pads the missing children of the last parent,
+                         so that choosing the smallest child needs no bounds test.
+where : int32 (N,)       position of each particle in ``heap``.
 
 Any permutation of the particles with equal keys is a valid heap, so a
 calendar starts as ``heap = where = arange(N)`` with ``hkey[:N] = 0``.
@@ -33,6 +43,9 @@ from ._numba import JIT_HELPER
 U0 = np.uint64(0)
 U1 = np.uint64(1)
 U2 = np.uint64(2)
+U3 = np.uint64(3)
+U4 = np.uint64(4)
+PAD = 3                     # inf entries after the last key (see the module docstring)
 
 
 @njit(**JIT_HELPER)
@@ -40,9 +53,9 @@ def heap_set(heap, where, hkey, i, k):
     """Give particle ``i`` the event time ``k`` and restore heap order (O(log N))."""
     pos = np.uint64(where[i])
     n = np.uint64(heap.shape[0])
-    if pos > U0 and hkey[(pos - U1) >> U1] > k:
+    if pos > U0 and hkey[(pos - U1) >> U2] > k:
         while pos > U0:                     # sift up
-            parent = (pos - U1) >> U1
+            parent = (pos - U1) >> U2
             kp = hkey[parent]
             if kp <= k:
                 break
@@ -52,14 +65,21 @@ def heap_set(heap, where, hkey, i, k):
             where[np.uint64(p)] = pos
             pos = parent
     else:
-        while True:                         # sift down; hkey[n] = inf pads a missing child
-            child = U2 * pos + U1
-            if child >= n:
+        while True:                         # sift down
+            c0 = U4 * pos + U1
+            if c0 >= n:
                 break
-            kc = hkey[child]
-            kr = hkey[child + U1]
-            child += np.uint64(kr < kc)     # branch-free choice of the smaller child
-            kc = min(kc, kr)
+            # the smallest of the four children, first one on ties, without branches
+            k0 = hkey[c0]
+            k1 = hkey[c0 + U1]
+            k2 = hkey[c0 + U2]
+            k3 = hkey[c0 + U3]
+            ca = c0 + np.uint64(k1 < k0)
+            ka = min(k0, k1)
+            cb = c0 + U2 + np.uint64(k3 < k2)
+            kb = min(k2, k3)
+            child = cb if kb < ka else ca
+            kc = min(ka, kb)
             if kc >= k:
                 break
             c = heap[child]

@@ -47,7 +47,7 @@ from numba import njit
 from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, image_code, list_append,
                         list_remove_all)
 from ._ls_collide import escape_time, pair_time
-from ._ls_events import heap_set
+from ._ls_events import PAD, heap_set
 from ._numba import JIT
 
 OK_TIME = 0
@@ -136,8 +136,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     nxt = np.full(n, -1, np.int32)
     prv = np.full(n, -1, np.int32)
     cell_of = np.full(n, -1, np.int32)
-    hkey = np.zeros(n + 1)
-    hkey[n] = INF                # pad: see hardpack._ls_events
+    hkey = np.zeros(n + PAD)
+    hkey[n:] = INF               # pad: see hardpack._ls_events
     ev_type = np.zeros(n, np.int8)
     ev_p = np.full(n, -1, np.int32)
     ev_c = np.zeros(n, np.int32)

@@ -1,29 +1,29 @@
-"""The indexed binary heap of the event calendar against a sort."""
+"""The indexed 4-ary heap of the event calendar against a sort."""
 
 import numpy as np
 import pytest
 
-from hardpack._ls_events import heap_set
+from hardpack._ls_events import PAD, heap_set
 
 
 def check_heap(heap, where, hkey, key):
     n = heap.shape[0]
-    assert hkey[n] == np.inf                   # the pad stays in place
+    assert np.all(hkey[n:] == np.inf)          # the pad stays in place
     for pos in range(n):
         assert where[heap[pos]] == pos
         assert hkey[pos] == key[heap[pos]]
-        for c in (2 * pos + 1, 2 * pos + 2):
+        for c in range(4 * pos + 1, 4 * pos + 5):
             if c < n:
                 assert hkey[pos] <= hkey[c]
 
 
-@pytest.mark.parametrize("n", [256, 257])      # the last parent with one child, and with two
+@pytest.mark.parametrize("n", [257, 258, 259, 260])   # the last parent with 4, 1, 2 and 3 children
 def test_heap_set_keeps_order_and_minimum(rng, n):
     key = np.zeros(n)                      # the calendar's start: every key 0, identity order
     heap = np.arange(n, dtype=np.int32)
     where = np.arange(n, dtype=np.int32)
-    hkey = np.zeros(n + 1)
-    hkey[n] = np.inf                       # the pad after the last entry
+    hkey = np.zeros(n + PAD)
+    hkey[n:] = np.inf                      # the pad after the last entry
     check_heap(heap, where, hkey, key)
     for step in range(3000):
         # first give every particle a key (as the generator's "predict" events do), then
