@@ -174,16 +174,23 @@ def image_code(sx, sy, sz, m):
 
 
 @njit(**JIT_HELPER)
-def list_remove_all(j, i, nb, nb_n, sb):
-    """Remove every entry of particle i from j's packed list (swap with last)."""
-    k = 0
-    while k < nb_n[j]:
-        if (nb[j, k] >> sb) == i:
-            last = nb_n[j] - 1
+def list_has(buf, m, e):
+    """Whether the packed entry ``e`` is among ``buf[:m]``."""
+    for k in range(m):
+        if buf[k] == e:
+            return True
+    return False
+
+
+@njit(**JIT_HELPER)
+def list_remove(j, e, nb, nb_n):
+    """Remove the packed entry ``e`` from j's list (its last entry takes the place)."""
+    last = nb_n[j] - 1
+    for k in range(last + 1):
+        if nb[j, k] == e:
             nb[j, k] = nb[j, last]
             nb_n[j] = last
-        else:
-            k += 1
+            return
 
 
 @njit(**JIT_HELPER)

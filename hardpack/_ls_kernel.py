@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit
 
 from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, image_code, list_append,
-                        list_remove_all)
+                        list_has, list_remove)
 from ._ls_collide import escape_time, pair_time
 from ._ls_events import PAD, heap_set
 from ._numba import JIT
@@ -146,6 +146,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     where = np.empty(n, np.int32)
     tmp_j = np.empty(cap, np.int32)
     tmp_s = np.empty((cap, 3), np.int8)
+    old_e = np.empty(cap, np.int32)
+    new_e = np.empty(cap, np.int32)
     bdx = np.empty(cap)
     bdy = np.empty(cap)
     bdz = np.empty(cap)
@@ -272,11 +274,9 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         elif et == EV_ESCAPE:
             # shell escape: rebuild i's shell at its current position
             nesc += 1
-            for k in range(nb_n[i]):
-                jj = nb[i, k] >> sb
-                if jj != i:
-                    list_remove_all(jj, i, nb, nb_n, sb)
-            nb_n[i] = 0
+            m_old = nb_n[i]
+            for k in range(m_old):
+                old_e[k] = nb[i, k]
             for d in range(3):
                 L = box[d]
                 xd = P[i, d] + P[i, 4 + d] * t
@@ -295,12 +295,21 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             if m < 0:
                 return OVERFLOW, t, ncoll, nesc, nstale, virial
             for k in range(m):
-                jj = tmp_j[k]
-                code = image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
-                nb[i, k] = (jj << sb) | code
-                if jj != i:
-                    if not list_append(jj, (i << sb) | (ncode - 1 - code), nb, nb_n):
+                new_e[k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
+            # only the neighbours that left or came change their lists (i's own self-images
+            # are in new_e, written below)
+            for k in range(m_old):
+                e = old_e[k]
+                jj = e >> sb
+                if jj != i and not list_has(new_e, m, e):
+                    list_remove(jj, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n)
+            for k in range(m):
+                e = new_e[k]
+                jj = e >> sb
+                if jj != i and not list_has(old_e, m_old, e):
+                    if not list_append(jj, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n):
                         return OVERFLOW, t, ncoll, nesc, nstale, virial
+                nb[i, k] = e
             nb_n[i] = m
             cnt[i] += 1
 
