@@ -171,8 +171,9 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
             nwall = 0
             if GRAV:
                 # flat walls z = 0 (side 0, normal +z into the grain) and z = L_z (side 1, −z):
-                # Hertz with R* = R_i (a wall of the grains' material), and with friction a
-                # Mindlin spring on the wall contact (history hw[i, side] in the xy plane)
+                # Hertz with R* = R_i (a wall of the grains' material), with friction a
+                # Mindlin spring on the wall contact (history hw[i, side] in the xy plane),
+                # with rolling resistance a torque against the grain's spin in the xy plane
                 lz = box[2]
                 for i in range(n):
                     mi = 1.0 / inv_m[i]
@@ -235,6 +236,17 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                             # torque r_c × F_t = −R_i n̂ × F_t
                             tq[i, 0] += Ri * sgn * ft1
                             tq[i, 1] -= Ri * sgn * ft0
+                        if ROLL:
+                            # rolling resistance against the (non-spinning) wall: the same
+                            # constant-torque law as between grains, R* = R_i, normal ±z
+                            q0 = w[i, 0]
+                            q1 = w[i, 1]
+                            qm = math.sqrt(q0 * q0 + q1 * q1)
+                            if qm < weps:
+                                qm = weps
+                            mr = mur * Ri * fn / qm
+                            tq[i, 0] -= mr * q0
+                            tq[i, 1] -= mr * q1
                         stiff[i] += 2.0 * kk * inv_m[i]
                         nwall += 1
                         if rec:
