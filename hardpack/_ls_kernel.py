@@ -21,7 +21,11 @@ next events of the particles involved are predicted at one place in the loop
 and moved in the calendar; a collision predicted with a partner that has
 changed course since (its collision counter moved) is stale and is predicted
 again when it comes up.  The hot loop calls no function that takes arrays
-except the calendar update: such calls cost more than the arithmetic here.
+except the calendar update and, on shell escapes, the cell and list helpers:
+such calls cost more than the arithmetic here, and the helpers are compiled
+without reference counting (``JIT_HELPER``) so that passing an array costs no
+atomic increments.  On a shell escape only the neighbours that left or came
+update their lists; most neighbours persist when a shell moves by its skin.
 Neighbour-list entries are packed int32 ``j << sb | code`` (image code of
 :func:`hardpack._ls_cells.image_code`, 5 bits in the cell mode), which keeps
 a particle's list in one cache line and limits N to 2^26 − 1
