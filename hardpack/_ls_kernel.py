@@ -48,8 +48,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ._ls_cells import (cell_index, cell_insert, cell_remove, find_neighbours, image_code, list_append,
-                        list_has, list_remove)
+from ._ls_cells import (build_lists, cell_index, cell_insert, cell_remove, find_neighbours, image_code,
+                        list_append, list_has, list_remove)
 from ._ls_collide import escape_time, pair_time
 from ._ls_events import PAD, heap_set
 from ._numba import JIT
@@ -173,7 +173,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 offs[code, 1] = sy * L1
                 offs[code, 2] = sz * L2
 
-    # ---- build shells, cells and lists at t = 0; every particle starts with a
+    # ---- build shells, cells and lists at t = 0 (with cells: each pair tested once,
+    # build_lists; in a small box: the all-images scan per particle); every particle starts with a
     # "predict" event at t = 0, so the one prediction site below serves all.
     for i in range(n):
         _wrap(i, x, box)
@@ -186,13 +187,17 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         P[i, 7] = rs[i]
         if use_cells:
             cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
-    for i in range(n):
-        m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, tmp_j, tmp_s)
-        if m < 0:
+    if use_cells:
+        if not build_lists(c, rs, box, nc, clen, head, nxt, nb, nb_n, sb, mimg):
             return OVERFLOW, 0.0, 0, 0, 0, 0.0
-        for k in range(m):
-            nb[i, k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
-        nb_n[i] = m
+    for i in range(n):
+        if not use_cells:
+            m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, tmp_j, tmp_s)
+            if m < 0:
+                return OVERFLOW, 0.0, 0, 0, 0, 0.0
+            for k in range(m):
+                nb[i, k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
+            nb_n[i] = m
         ev_type[i] = EV_PREDICT
         heap[i] = i
         where[i] = i

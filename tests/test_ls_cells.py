@@ -1,8 +1,9 @@
 """Neighbour-shell search: cell grid against the all-images scan, and list symmetry."""
 
 import numpy as np
+import pytest
 
-from hardpack._ls_cells import cell_index, cell_insert, find_neighbours
+from hardpack._ls_cells import build_lists, cell_index, cell_insert, find_neighbours
 from hardpack.generator import _grid
 
 
@@ -49,3 +50,48 @@ def test_find_neighbours_reports_overflow(rng):
     os_ = np.empty((4, 3), np.int8)
     head = np.full(int(np.prod(nc)), -1, np.int32)
     assert find_neighbours(0, c, rs, box, False, nc, clen, head, np.full(50, -1, np.int32), nimg, oj, os_) == -1
+
+
+def unpack(nb, nb_n, sb, mimg):
+    """Packed lists → sets of (j, s)."""
+    b = 2 * mimg + 1
+    out = []
+    for i in range(nb.shape[0]):
+        s = set()
+        for k in range(nb_n[i]):
+            e = int(nb[i, k])
+            code = e & ((1 << sb) - 1)
+            sx, rem = divmod(code, b * b)
+            sy, sz = divmod(rem, b)
+            s.add((e >> sb, (sx - mimg, sy - mimg, sz - mimg)))
+        out.append(s)
+    return out
+
+
+@pytest.mark.parametrize("box, n", [((9.0, 10.0, 11.0), 400),     # 5+ cells per direction
+                                    ((4.6, 4.7, 9.0), 120)])      # 3 cells in x and y: wrapped pairs
+def test_build_lists_gives_every_pair_once_on_both_sides(rng, box, n):
+    """The window-start build (each pair of shells tested once, entered in both lists) equals a
+    per-particle search, with no duplicate entries."""
+    box = np.array(box)
+    c = rng.random((n, 3)) * box
+    rs = rng.uniform(0.4, 0.75, n)
+    use, nc, clen, nimg = _grid(box, 2 * rs.max(), n)
+    assert use
+    if box[0] < 5:
+        assert nc[0] == nc[1] == 3
+    per_particle = build(c, rs, box, True, nc, clen, nimg)
+    head = np.full(int(np.prod(nc)), -1, np.int32)
+    nxt = np.full(n, -1, np.int32)
+    prv = np.full(n, -1, np.int32)
+    cell_of = np.full(n, -1, np.int32)
+    for i in range(n):
+        cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
+    mimg, sb = 1, 5
+    nb = np.empty((n, 256), np.int32)
+    nb_n = np.zeros(n, np.int32)
+    assert build_lists(c, rs, box, nc, clen, head, nxt, nb, nb_n, sb, mimg)
+    assert unpack(nb, nb_n, sb, mimg) == per_particle
+    assert nb_n.sum() == sum(len(s) for s in per_particle)      # no entry twice
+    small = np.empty((n, 2), np.int32)                          # a full list is reported
+    assert not build_lists(c, rs, box, nc, clen, head, nxt, small, np.zeros(n, np.int32), sb, mimg)
