@@ -10,7 +10,7 @@ the particle id (about 10 % of the generator's time at N = 10^4).
 Why 4-ary: an update of the earliest event (the commonest one) sifts a key
 from the root down to near the bottom, one dependent load per level.  Four
 children per node halve the levels (7 instead of 14 at N = 10^4); the four
-keys of a node's children are adjacent, so a level costs one cache line, and
+keys of a node's children are adjacent (one cache line, or two), and
 the smallest of them is found without branches.  Measured against the binary
 heap at N = 10^4 (φ = 0.5 fluid): +6 to +10 % for the whole generator.  The
 order of exactly equal event times differs from a binary heap's, so results
