@@ -36,6 +36,26 @@ THREE = np.uint64(3)
 _CACHE: dict = {}
 
 
+@njit(inline="always", **JIT_FAST)
+def coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2, etat, kt, cap_t):
+    """Coulomb cap of a Mindlin contact: if |F_t| > μF_n (``cap_t``), scale F_t to the cap and
+    reset the spring ξ so that F_t = −k_t ξ − η_t v_t holds again (LAMMPS' convention).
+
+    Returns ``(sliding, ft0, ft1, ft2, h0, h1, h2)``; a wall contact passes its two
+    in-plane components and zeros for the third.
+    """
+    ftm2 = ft0 * ft0 + ft1 * ft1 + ft2 * ft2
+    if ftm2 > cap_t * cap_t:
+        sc = cap_t / math.sqrt(ftm2)
+        ft0 *= sc
+        ft1 *= sc
+        ft2 *= sc
+        ik = 1.0 / kt
+        return (True, ft0, ft1, ft2, -(ft0 + etat * vt0) * ik, -(ft1 + etat * vt1) * ik,
+                -(ft2 + etat * vt2) * ik)
+    return False, ft0, ft1, ft2, h0, h1, h2
+
+
 def make_normal_eta(dmode: int):
     """Normal damping coefficient η(c, m*, k_n) for one damping law.
 
@@ -221,18 +241,8 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
                     ft0 = -kt * h0 - etat * vt0
                     ft1 = -kt * h1 - etat * vt1
                     ft2 = -kt * h2 - etat * vt2
-                    ftm2 = ft0 * ft0 + ft1 * ft1 + ft2 * ft2
-                    cap_t = mu * fn
-                    if ftm2 > cap_t * cap_t:
-                        slide = True
-                        sc = cap_t / math.sqrt(ftm2)
-                        ft0 *= sc
-                        ft1 *= sc
-                        ft2 *= sc
-                        ik = 1.0 / kt
-                        h0 = -(ft0 + etat * vt0) * ik
-                        h1 = -(ft1 + etat * vt1) * ik
-                        h2 = -(ft2 + etat * vt2) * ik
+                    slide, ft0, ft1, ft2, h0, h1, h2 = coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2,
+                                                                   etat, kt, mu * fn)
                     hist[k3] = h0
                     hist[k3 + ONE] = h1
                     hist[k3 + TWO] = h2

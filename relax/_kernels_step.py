@@ -28,7 +28,7 @@ from numba import njit
 
 from hardpack._numba import JIT_FAST
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
-from ._kernels_pairs import make_normal_eta, make_pair_forces
+from ._kernels_pairs import coulomb_cap, make_normal_eta, make_pair_forces
 
 # prm indices
 P_ESTAR, P_G8, P_MU, P_DAMP, P_XT, P_MUR, P_GBG, P_GROT, P_ALPHA, P_PT, P_EDOT, P_GAIN, P_G, \
@@ -219,16 +219,8 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
                             etat = xt * eta
                             ft0 = -kt * h0 - etat * u0
                             ft1 = -kt * h1 - etat * u1
-                            ftm2 = ft0 * ft0 + ft1 * ft1
-                            cap_t = mu * fn
-                            if ftm2 > cap_t * cap_t:
-                                slide = True
-                                sc = cap_t / math.sqrt(ftm2)
-                                ft0 *= sc
-                                ft1 *= sc
-                                ik = 1.0 / kt
-                                h0 = -(ft0 + etat * u0) * ik
-                                h1 = -(ft1 + etat * u1) * ik
+                            slide, ft0, ft1, _, h0, h1, _ = coulomb_cap(ft0, ft1, 0.0, h0, h1, 0.0, u0, u1, 0.0,
+                                                                        etat, kt, mu * fn)
                             hw[i, side, 0] = h0
                             hw[i, side, 1] = h1
                             f[i, 0] += ft0
