@@ -217,6 +217,7 @@ def build_lists(c, rs, box, nc, clen, head, nxt, nb, nb_n, sb, mimg):
     """
     n = c.shape[0]
     cap = nb.shape[1]
+    ncode = (2 * mimg + 1) ** 3
     for i in range(n):
         nb_n[i] = 0
     for cx in range(nc[0]):
@@ -237,7 +238,7 @@ def build_lists(c, rs, box, nc, clen, head, nxt, nb, nb_n, sb, mimg):
                             cb = (x * nc[1] + y) * nc[2] + z
                             same = ddx == 0 and ddy == 0 and ddz == 0
                             code = image_code(sx, sy, sz, mimg)
-                            rcode = (2 * mimg + 1) ** 3 - 1 - code
+                            rcode = ncode - 1 - code     # the reversed image −s
                             i = head[ca]
                             while i >= 0:
                                 j = nxt[i] if same else head[cb]

@@ -20,12 +20,12 @@ import math
 
 from numba import njit
 
-from ._numba import JIT_HELPER
+from ._numba import JIT
 
 INF = math.inf
 
 
-@njit(**JIT_HELPER)
+@njit(**JIT)
 def pair_time(dx, dy, dz, dvx, dvy, dvz, S, g):
     """Time until two growing spheres touch, ``inf`` if never.
 
@@ -64,7 +64,7 @@ def pair_time(dx, dy, dz, dvx, dvy, dvz, S, g):
     return C / (-B + math.sqrt(disc))
 
 
-@njit(**JIT_HELPER)
+@njit(**JIT)
 def escape_time(dx, dy, dz, vx, vy, vz, D, g):
     """Time until a growing sphere touches the wall of its neighbour shell.
 

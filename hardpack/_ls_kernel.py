@@ -190,14 +190,15 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     if use_cells:
         if not build_lists(c, rs, box, nc, clen, head, nxt, nb, nb_n, sb, mimg):
             return OVERFLOW, 0.0, 0, 0, 0, 0.0
-    for i in range(n):
-        if not use_cells:
+    else:
+        for i in range(n):
             m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, tmp_j, tmp_s)
             if m < 0:
                 return OVERFLOW, 0.0, 0, 0, 0, 0.0
             for k in range(m):
                 nb[i, k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
             nb_n[i] = m
+    for i in range(n):
         ev_type[i] = EV_PREDICT
         heap[i] = i
         where[i] = i
