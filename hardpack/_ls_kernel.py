@@ -26,6 +26,9 @@ such calls cost more than the arithmetic here, and the helpers are compiled
 without reference counting (``JIT_HELPER``) so that passing an array costs no
 atomic increments.  On a shell escape only the neighbours that left or came
 update their lists; most neighbours persist when a shell moves by its skin.
+In the cell mode a neighbour appears at most once in a list, so the old and
+new lists are compared through a per-particle mark array in O(m) instead of
+O(m²) (+6 % for the whole kernel at N = 10^4, bit-identical).
 Neighbour-list entries are packed int32 ``j << sb | code`` (image code of
 :func:`hardpack._ls_cells.image_code`, 5 bits in the cell mode), which keeps
 a particle's list in one cache line and limits N to 2^26 − 1
@@ -152,6 +155,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     tmp_s = np.empty((cap, 3), np.int8)
     old_e = np.empty(cap, np.int32)
     new_e = np.empty(cap, np.int32)
+    new_kept = np.empty(cap, np.bool_)
+    mark = np.full(n if use_cells else 0, -1, np.int32)
     bdx = np.empty(cap)
     bdy = np.empty(cap)
     bdz = np.empty(cap)
@@ -308,18 +313,44 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 new_e[k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
             # only the neighbours that left or came change their lists (i's own self-images
             # are in new_e, written below)
-            for k in range(m_old):
-                e = old_e[k]
-                jj = e >> sb
-                if jj != i and not list_has(new_e, m, e):
-                    list_remove(jj, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n)
-            for k in range(m):
-                e = new_e[k]
-                jj = e >> sb
-                if jj != i and not list_has(old_e, m_old, e):
-                    if not list_append(jj, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n):
-                        return OVERFLOW, t, ncoll, nesc, nstale, virial
-                nb[i, k] = e
+            if use_cells:
+                # in the cell mode a neighbour appears once (cells ≥ the largest shell pair
+                # reach, ≥ 3 per direction), so a per-particle mark finds old ∩ new in O(m)
+                for k in range(m_old):
+                    e = old_e[k]
+                    mark[e >> sb] = e
+                for k in range(m):
+                    e = new_e[k]
+                    jj = e >> sb
+                    kept = mark[jj] == e
+                    new_kept[k] = kept
+                    if kept:
+                        mark[jj] = -2
+                for k in range(m_old):
+                    e = old_e[k]
+                    jj = e >> sb
+                    if mark[jj] != -2:
+                        list_remove(jj, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n)
+                    mark[jj] = -1
+                for k in range(m):
+                    e = new_e[k]
+                    if not new_kept[k]:
+                        if not list_append(e >> sb, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n):
+                            return OVERFLOW, t, ncoll, nesc, nstale, virial
+                    nb[i, k] = e
+            else:
+                for k in range(m_old):
+                    e = old_e[k]
+                    jj = e >> sb
+                    if jj != i and not list_has(new_e, m, e):
+                        list_remove(jj, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n)
+                for k in range(m):
+                    e = new_e[k]
+                    jj = e >> sb
+                    if jj != i and not list_has(old_e, m_old, e):
+                        if not list_append(jj, (i << sb) | (ncode - 1 - (e & cmask)), nb, nb_n):
+                            return OVERFLOW, t, ncoll, nesc, nstale, virial
+                    nb[i, k] = e
             nb_n[i] = m
             cnt[i] += 1
 
