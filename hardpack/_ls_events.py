@@ -1,92 +1,137 @@
-"""Event calendar: an indexed 4-ary min-heap with one entry per particle.
+"""Event calendar: a 4-ary tournament tree with one leaf per particle.
 
 Each particle holds exactly one pending event (its earliest predicted
 collision or neighbour-shell escape; Smallenburg's "single event" scheme),
-so the heap has N entries and every update is O(log N).  The event times are
-stored in heap order beside the particle ids, so that sifting compares
-neighbouring entries of one array instead of looking each time up through
-the particle id (about 10 % of the generator's time at N = 10^4).
+so the calendar has N leaves and every update is O(log N).  Every internal
+node holds the earliest event time of its subtree and the particle that has
+it, so the next event is at the root.
 
-Why 4-ary: an update of the earliest event (the commonest one) sifts a key
-from the root down to near the bottom, one dependent load per level.  Four
-children per node halve the levels (7 instead of 14 at N = 10^4); the four
-keys of a node's children are adjacent (one cache line, or two), and
-the smallest of them is found without branches.  Measured against the binary
-heap at N = 10^4 (φ = 0.5 fluid): +6 to +10 % for the whole generator.  The
-order of exactly equal event times differs from a binary heap's, so results
-match the binary-heap kernel statistically, not bit for bit.
+Why a tournament tree and not a heap: updating a leaf walks a path fixed by
+the particle's index (leaf to root), so the loads of each level's siblings do
+not wait on the comparisons of the level below, and the walk has no
+data-dependent branch.  A heap's sift-down chooses its path as it goes: one
+dependent load and an unpredictable branch per level.  Four children per node
+give 7 levels at N = 10^4; the four keys of a sibling group are one 32-byte
+block.  Measured on the φ = 0.5 fluid at N = 10^4 (whole generator): +3 to
++5 % over the indexed 4-ary heap it replaced, +1 % over a binary tournament
+tree; at N = 10^5 +3 %.
 
-Arrays
+Layout
 ------
-heap : int32 (N,)        particle ids in heap order; ``heap[0]`` has the earliest event;
-                         the children of position p are 4p + 1 … 4p + 4.
-hkey : float64 (N + 3,)  event time of ``heap[pos]`` (the heap key), in heap order;
-                         ``hkey[N:] = inf`` pads the missing children of the last parent,
-                         so that choosing the smallest child needs no bounds test.
-where : int32 (N,)       position of each particle in ``heap``.
+Node ``q`` has the children ``4 q − 8 … 4 q − 5``; the root is node 3 (its
+group 0…3 holds only the root), so every group of siblings starts at a
+multiple of 4.  Levels are contiguous: level 0 is [3, 4), level 1 is [4, 8),
+level 2 is [8, 24), and level l + 1 starts at ``4 s_l − 8``.  Leaf i is node
+``base + i``; unused leaves and nodes hold ``inf``.
 
-Any permutation of the particles with equal keys is a valid heap, so a
-calendar starts as ``heap = where = arange(N)`` with ``hkey[:N] = 0``.
+tkey : float64 (size,)   earliest event time in the node's subtree.
+tid : int32 (size,)      the particle that has it (at a leaf: the leaf's particle).
+lm : float64 (16,)       lane masks: ``lm[4 l + l'] = inf if l == l' else -inf``, so that
+                         ``max(key, lm[4 l + l'])`` drops a node's own (stale) key from its
+                         group without a branch.
+
+Equal event times are ordered deterministically (the same event sequence
+gives the same order), but not by particle index.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
 
 from ._numba import JIT_HELPER
 
-
+INF = math.inf
+ROOT = 3
 # unsigned constants: numba wraps negative signed indices (a select and the array's length
-# kept live per access); uint64 indices skip that (+6 % for the whole kernel at N = 10^4).
-# A uint64 mixed with a signed int is promoted to float, hence these.
-U0 = np.uint64(0)
-U1 = np.uint64(1)
-U2 = np.uint64(2)
-U3 = np.uint64(3)
-U4 = np.uint64(4)
-PAD = 3                     # inf entries after the last key (see the module docstring)
+# kept live per access); uint64 indices skip that.  A uint64 mixed with a signed int is
+# promoted to float, hence these.
+_U1 = np.uint64(1)
+_U2 = np.uint64(2)
+_U3 = np.uint64(3)
+_UROOT = np.uint64(ROOT)
 
 
 @njit(**JIT_HELPER)
-def heap_set(heap, where, hkey, i, k):
-    """Give particle ``i`` the event time ``k`` and restore heap order (O(log N))."""
-    pos = np.uint64(where[i])
-    n = np.uint64(heap.shape[0])
-    if pos > U0 and hkey[(pos - U1) >> U2] > k:
-        while pos > U0:                     # sift up
-            parent = (pos - U1) >> U2
-            kp = hkey[parent]
-            if kp <= k:
-                break
-            p = heap[parent]
-            hkey[pos] = kp
-            heap[pos] = p
-            where[np.uint64(p)] = pos
-            pos = parent
-    else:
-        while True:                         # sift down
-            c0 = U4 * pos + U1
-            if c0 >= n:
-                break
-            # the smallest of the four children, first one on ties, without branches
-            k0 = hkey[c0]
-            k1 = hkey[c0 + U1]
-            k2 = hkey[c0 + U2]
-            k3 = hkey[c0 + U3]
-            ca = c0 + np.uint64(k1 < k0)
-            ka = min(k0, k1)
-            cb = c0 + U2 + np.uint64(k3 < k2)
-            kb = min(k2, k3)
-            child = cb if kb < ka else ca
-            kc = min(ka, kb)
-            if kc >= k:
-                break
-            c = heap[child]
-            hkey[pos] = kc
-            heap[pos] = c
-            where[np.uint64(c)] = pos
-            pos = child
-    hkey[pos] = k
-    heap[pos] = i
-    where[i] = pos
+def calendar_layout(n):
+    """``(base, size)`` of the tree for ``n`` particles: leaf i is node ``base + i``."""
+    base = ROOT
+    cap = 1
+    while cap < n:
+        base = 4 * base - 8
+        cap *= 4
+    return base, base + 4 * ((n + 3) // 4)
+
+
+def lane_masks():
+    """The 16 lane masks ``lm`` (see the module docstring)."""
+    lm = np.full(16, -INF)
+    lm[[0, 5, 10, 15]] = INF
+    return lm
+
+
+@njit(**JIT_HELPER)
+def calendar_build(tkey, tid, base):
+    """Fill every internal node from the leaves (``tkey[base:]``, ``tid[base:]``); O(N)."""
+    size = tkey.shape[0]
+    for q in range(base - 1, ROOT - 1, -1):
+        c = 4 * q - 8
+        if c >= size:
+            tkey[q] = INF
+            tid[q] = 0
+            continue
+        b = c
+        for k in range(c + 1, c + 4):
+            if tkey[k] < tkey[b]:
+                b = k
+        tkey[q] = tkey[b]
+        tid[q] = tid[b]
+
+
+@njit(**JIT_HELPER)
+def calendar_set(tkey, tid, lm, i, k, base):
+    """Give particle ``i`` the event time ``k`` and update its path to the root (O(log N)).
+
+    Branch-free: per level, the earliest of the three siblings (the node's
+    own lane masked to inf by ``lm``) is found off the critical path, and the
+    path's winner is compared with it once.
+    """
+    pos = np.uint64(base) + np.uint64(i)
+    kw = k
+    iw = np.int64(i)
+    while pos != _UROOT:
+        g = pos & ~_U3
+        lo = (pos & _U3) << _U2
+        # load the group before writing this node (its old key is masked below)
+        k0 = tkey[g]
+        k1 = tkey[g + _U1]
+        k2 = tkey[g + _U2]
+        k3 = tkey[g + _U3]
+        i0 = np.int64(tid[g])
+        i1 = np.int64(tid[g + _U1])
+        i2 = np.int64(tid[g + _U2])
+        i3 = np.int64(tid[g + _U3])
+        tkey[pos] = kw
+        tid[pos] = iw
+        k0 = max(k0, lm[lo])
+        k1 = max(k1, lm[lo + _U1])
+        k2 = max(k2, lm[lo + _U2])
+        k3 = max(k3, lm[lo + _U3])
+        # selects written as masks: numba/LLVM would turn `a if c else b` on ids into branches
+        ma = -np.int64(k1 < k0)
+        ka = min(k0, k1)
+        ia = i0 ^ ((i0 ^ i1) & ma)
+        mb = -np.int64(k3 < k2)
+        kb = min(k2, k3)
+        ib = i2 ^ ((i2 ^ i3) & mb)
+        mc = -np.int64(kb < ka)
+        ks = min(ka, kb)
+        isib = ia ^ ((ia ^ ib) & mc)
+        mt = -np.int64(ks < kw)
+        kw = min(ks, kw)
+        iw = iw ^ ((iw ^ isib) & mt)
+        pos = (pos >> _U2) + _U2
+    tkey[ROOT] = kw
+    tid[ROOT] = iw

@@ -54,7 +54,7 @@ from numba import njit
 from ._ls_cells import (build_lists, cell_index, cell_insert, cell_remove, find_neighbours, image_code,
                         list_append, list_has, list_remove)
 from ._ls_collide import escape_time, pair_time
-from ._ls_events import PAD, heap_set
+from ._ls_events import ROOT, calendar_build, calendar_layout, calendar_set
 from ._numba import JIT
 
 OK_TIME = 0
@@ -63,9 +63,10 @@ OVERFLOW = 2
 SELF_CONTACT = 3
 
 INF = math.inf
-EV_PREDICT = 0
-EV_COLLISION = 1
-EV_ESCAPE = 2
+# event record ev[i] = (entry, partner count): entry ≥ 0 is a collision with the packed
+# neighbour entry j << sb | image code, predicted when j's collision counter was the count
+EV_PREDICT = -2
+EV_ESCAPE = -1
 
 
 @njit(**JIT)
@@ -127,7 +128,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     P = np.empty((n, 8))
     c = np.empty((n, 3))
     rs = np.empty(n)
-    cnt = np.zeros(n, np.int64)
+    cnt = np.zeros(n, np.int32)     # per-particle course changes (equality tests only)
     # packed neighbour entries j << sb | image code, and the image offsets s∘L by code
     mimg = 1 if use_cells else max(1, max(nimg[0], max(nimg[1], nimg[2])))
     bimg = 2 * mimg + 1
@@ -143,14 +144,13 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     nxt = np.full(n, -1, np.int32)
     prv = np.full(n, -1, np.int32)
     cell_of = np.full(n, -1, np.int32)
-    hkey = np.zeros(n + PAD)
-    hkey[n:] = INF               # pad: see hardpack._ls_events
-    ev_type = np.zeros(n, np.int8)
-    ev_p = np.full(n, -1, np.int32)
-    ev_c = np.zeros(n, np.int32)
-    ev_pc = np.zeros(n, np.int64)
-    heap = np.empty(n, np.int32)
-    where = np.empty(n, np.int32)
+    base, tsize = calendar_layout(n)
+    tkey = np.full(tsize, INF)
+    tid = np.zeros(tsize, np.int32)
+    lm = np.full(16, -INF)               # lane masks: see hardpack._ls_events
+    for q in range(4):
+        lm[5 * q] = INF
+    ev = np.empty((n, 2), np.int32)
     tmp_j = np.empty(cap, np.int32)
     tmp_s = np.empty((cap, 3), np.int8)
     old_e = np.empty(cap, np.int32)
@@ -204,9 +204,10 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 nb[i, k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
             nb_n[i] = m
     for i in range(n):
-        ev_type[i] = EV_PREDICT
-        heap[i] = i
-        where[i] = i
+        ev[i, 0] = EV_PREDICT
+        tkey[base + i] = 0.0
+        tid[base + i] = i
+    calendar_build(tkey, tid, base)
 
     usb = np.uint64(sb)
     ucmask = np.uint64(cmask)
@@ -217,8 +218,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     t = 0.0
     status = OK_TIME
     while True:
-        i = heap[0]
-        te = hkey[0]
+        i = tid[ROOT]
+        te = tkey[ROOT]
         if te > t_end:
             t = t_end
             status = OK_TIME
@@ -229,10 +230,10 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         t = te
         npred = 1
         j = -1
-        et = ev_type[i]
-        if et == EV_COLLISION:
-            j = ev_p[i]
-            if cnt[j] != ev_pc[i]:
+        et = ev[i, 0]
+        if et >= 0:
+            j = et >> sb
+            if cnt[j] != ev[i, 1]:
                 nstale += 1          # partner changed course since the prediction
                 j = -1
             elif j == i:
@@ -246,7 +247,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 xj0 = P[j, 0] + P[j, 4] * t
                 xj1 = P[j, 1] + P[j, 5] * t
                 xj2 = P[j, 2] + P[j, 6] * t
-                code = ev_c[i]
+                code = et & cmask
                 dx = xj0 + offs[code, 0] - xi0
                 dy = xj1 + offs[code, 1] - xi1
                 dz = xj2 + offs[code, 2] - xi2
@@ -412,14 +413,11 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             if kbest >= 0:
                 e = nb[p, kbest]
                 jj = e >> sb
-                ev_type[p] = EV_COLLISION
-                ev_p[p] = jj
-                ev_c[p] = e & cmask
-                ev_pc[p] = cnt[jj]
+                ev[p, 0] = e
+                ev[p, 1] = cnt[jj]
             else:
-                ev_type[p] = EV_ESCAPE
-                ev_p[p] = -1
-            heap_set(heap, where, hkey, p, t + best)
+                ev[p, 0] = EV_ESCAPE
+            calendar_set(tkey, tid, lm, p, t + best, base)
 
     for i in range(n):
         for d in range(3):
