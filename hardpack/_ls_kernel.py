@@ -376,13 +376,24 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 e = np.uint64(np.uint32(nb[p, k]))      # unsigned: no index wrap-around
                 jj = e >> usb
                 code = e & ucmask
-                bdx[k] = P[jj, 0] + P[jj, 4] * t + offs[code, 0] - xp0
-                bdy[k] = P[jj, 1] + P[jj, 5] * t + offs[code, 1] - xp1
-                bdz[k] = P[jj, 2] + P[jj, 6] * t + offs[code, 2] - xp2
-                bvx[k] = P[jj, 4] - vp0
-                bvy[k] = P[jj, 5] - vp1
-                bvz[k] = P[jj, 6] - vp2
-                bhs[k] = 0.5 * (ap + P[jj, 3])
+                # every load before the first store (the stores may alias P for the compiler)
+                xj0 = P[jj, 0]
+                xj1 = P[jj, 1]
+                xj2 = P[jj, 2]
+                aj = P[jj, 3]
+                vj0 = P[jj, 4]
+                vj1 = P[jj, 5]
+                vj2 = P[jj, 6]
+                o0 = offs[code, 0]
+                o1 = offs[code, 1]
+                o2 = offs[code, 2]
+                bdx[k] = xj0 + vj0 * t + o0 - xp0
+                bdy[k] = xj1 + vj1 * t + o1 - xp1
+                bdz[k] = xj2 + vj2 * t + o2 - xp2
+                bvx[k] = vj0 - vp0
+                bvy[k] = vj1 - vp1
+                bvz[k] = vj2 - vp2
+                bhs[k] = 0.5 * (ap + aj)
             # ... so that the pair times are one branch-free (vectorisable) loop
             for k in range(m):
                 dx = bdx[k]

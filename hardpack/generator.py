@@ -306,7 +306,10 @@ def _cell_order(pos, box, nc):
     kernel finds the data of neighbours close together in memory (about 5 % faster
     at N = 10^4); the kernel's results are put back in the caller's order."""
     g = np.minimum((pos / (box / nc)).astype(np.int64), nc - 1)
-    return np.argsort((g[:, 0] * nc[1] + g[:, 1]) * nc[2] + g[:, 2], kind="stable")
+    key = (g[:, 0] * nc[1] + g[:, 1]) * nc[2] + g[:, 2]
+    if np.prod(nc) <= 1 << 16:
+        key = key.astype(np.uint16)      # numpy's stable sort is a radix sort for 16-bit keys
+    return np.argsort(key, kind="stable")
 
 
 def _capacity(state, reach):
