@@ -293,6 +293,9 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             m_old = nb_n[i]
             for k in range(m_old):
                 old_e[k] = nb[i, k]
+            # the new shell centre is i's position; i's trajectory (x0, v) is rewritten only
+            # if it left the box, and only then do the events predicted with i go stale
+            wrapped = False
             for d in range(3):
                 L = box[d]
                 xd = P[i, d] + P[i, 4 + d] * t
@@ -300,7 +303,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                     xd -= L * math.floor(xd / L)
                     if xd >= L or xd < 0.0:
                         xd = 0.0
-                P[i, d] = xd - P[i, 4 + d] * t
+                    P[i, d] = xd - P[i, 4 + d] * t
+                    wrapped = True
                 c[i, d] = xd
             rs[i] = 0.5 * P[i, 3] * (sigma0 + gamma * t) + skin
             P[i, 7] = rs[i]
@@ -353,7 +357,8 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                             return OVERFLOW, t, ncoll, nesc, nstale, virial
                     nb[i, k] = e
             nb_n[i] = m
-            cnt[i] += 1
+            if wrapped:
+                cnt[i] += 1     # image codes towards i changed
 
         # ---- predict the next event of i (and of j after a collision), the one
         # prediction site of the kernel, and move it in the calendar
