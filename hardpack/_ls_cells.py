@@ -21,9 +21,10 @@ nb : int32 (N, cap), nb_n : int32 (N,)  neighbour lists, one packed entry per
     neighbour: ``j << sb | code`` with the image ``s`` as ``code`` (see
     :func:`image_code`), so a list row is one short run of int32.
 head : int32 (ncell,), nxt, prv, cell_of : int32 (N,)  the cell lists.
-:func:`find_neighbours` reports (j, s) unpacked (``out_j``, ``out_s``);
-:func:`build_lists` builds every list at once at a window's start, testing each
-pair of shells once (2.2× faster than a :func:`find_neighbours` per particle).
+:func:`cell_scan` gives one particle's packed entries (shell escapes);
+:func:`image_scan` reports (j, s) unpacked (``out_j``, ``out_s``) in boxes too
+small for the grid; :func:`build_lists` builds every list at once at a window's
+start, testing each pair of shells once (2.2× faster than a search per particle).
 """
 
 from __future__ import annotations
@@ -121,47 +122,72 @@ def _emit(out_j, out_s, m, j, sx, sy, sz):
 
 
 @njit(**JIT_HELPER)
-def find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, out_j, out_s):
-    """Collect every (j, s) whose shell overlaps shell i into ``out_j``/``out_s``.
+def cell_scan(i, c, rs, box, nc, clen, head, nxt, sb, mimg, out_e):
+    """Packed entries ``j << sb | code`` of every (j, s) whose shell overlaps shell i (cell mode).
 
-    Returns the count, or −1 if ``out_j`` is too small (the caller grows it).
-    ``nimg`` is the largest |s| component to try in the small-box scan.
+    Scans the 27 cells around shell i.  Returns the count, or −1 if
+    ``out_e`` is too small (the caller grows it).  The distance test is
+    written from i's side only, without a branch on the particle order: the
+    kernel keeps lists symmetric by updating the other side from i's answer,
+    so the two directions need not round alike (the canonical order of
+    :func:`shells_overlap` cost a mispredicted branch per candidate, 5 % of
+    the fluid at N = 10^4).
+    """
+    cap = out_e.shape[0]
+    m = 0
+    ci0 = c[i, 0]
+    ci1 = c[i, 1]
+    ci2 = c[i, 2]
+    ri = rs[i]
+    cx = _coord(ci0, clen[0], nc[0])
+    cy = _coord(ci1, clen[1], nc[1])
+    cz = _coord(ci2, clen[2], nc[2])
+    for ddx in range(-1, 2):
+        x, sx = _wrap_cell(cx + ddx, nc[0])
+        ex = sx * box[0] - ci0
+        for ddy in range(-1, 2):
+            y, sy = _wrap_cell(cy + ddy, nc[1])
+            ey = sy * box[1] - ci1
+            for ddz in range(-1, 2):
+                z, sz = _wrap_cell(cz + ddz, nc[2])
+                ez = sz * box[2] - ci2
+                code = image_code(sx, sy, sz, mimg)
+                j = head[(x * nc[1] + y) * nc[2] + z]
+                while j >= 0:
+                    dx = c[j, 0] + ex
+                    dy = c[j, 1] + ey
+                    dz = c[j, 2] + ez
+                    cut = ri + rs[j]
+                    if dx * dx + dy * dy + dz * dz < cut * cut and j != i:
+                        if m >= cap:
+                            return -1
+                        out_e[m] = (j << sb) | code
+                        m += 1
+                    j = nxt[j]
+    return m
+
+
+@njit(**JIT_HELPER)
+def image_scan(i, c, rs, box, nimg, out_j, out_s):
+    """Every (j, s) whose shell overlaps shell i, by a scan of all particles and images.
+
+    For boxes too small for the cell grid (N of a few dozen).  ``nimg`` is
+    the largest |s| component to try.  Returns the count, or −1 if ``out_j``
+    is too small (the caller grows it).
     """
     m = 0
-    if use_cells:
-        cx = _coord(c[i, 0], clen[0], nc[0])
-        cy = _coord(c[i, 1], clen[1], nc[1])
-        cz = _coord(c[i, 2], clen[2], nc[2])
-        for ddx in range(-1, 2):
-            x, sx = _wrap_cell(cx + ddx, nc[0])
-            for ddy in range(-1, 2):
-                y, sy = _wrap_cell(cy + ddy, nc[1])
-                for ddz in range(-1, 2):
-                    z, sz = _wrap_cell(cz + ddz, nc[2])
-                    ox = sx * box[0]
-                    oy = sy * box[1]
-                    oz = sz * box[2]
-                    j = head[(x * nc[1] + y) * nc[2] + z]
-                    while j >= 0:
-                        if j != i and shells_overlap(i, j, ox, oy, oz, c[i, 0], c[i, 1], c[i, 2],
-                                                     c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
-                            m = _emit(out_j, out_s, m, j, sx, sy, sz)
-                            if m < 0:
-                                return -1
-                        j = nxt[j]
-    else:
-        n = c.shape[0]
-        for j in range(n):
-            for sx in range(-nimg[0], nimg[0] + 1):
-                for sy in range(-nimg[1], nimg[1] + 1):
-                    for sz in range(-nimg[2], nimg[2] + 1):
-                        if j == i and sx == 0 and sy == 0 and sz == 0:
-                            continue
-                        if shells_overlap(i, j, sx * box[0], sy * box[1], sz * box[2], c[i, 0], c[i, 1],
-                                          c[i, 2], c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
-                            m = _emit(out_j, out_s, m, j, sx, sy, sz)
-                            if m < 0:
-                                return -1
+    n = c.shape[0]
+    for j in range(n):
+        for sx in range(-nimg[0], nimg[0] + 1):
+            for sy in range(-nimg[1], nimg[1] + 1):
+                for sz in range(-nimg[2], nimg[2] + 1):
+                    if j == i and sx == 0 and sy == 0 and sz == 0:
+                        continue
+                    if shells_overlap(i, j, sx * box[0], sy * box[1], sz * box[2], c[i, 0], c[i, 1],
+                                      c[i, 2], c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
+                        m = _emit(out_j, out_s, m, j, sx, sy, sz)
+                        if m < 0:
+                            return -1
     return m
 
 

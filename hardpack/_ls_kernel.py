@@ -51,7 +51,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._ls_cells import (build_lists, cell_index, cell_insert, cell_remove, find_neighbours, image_code,
+from ._ls_cells import (build_lists, cell_index, cell_insert, cell_remove, cell_scan, image_code, image_scan,
                         list_append, list_has, list_remove)
 from ._ls_collide import escape_time, pair_time
 from ._ls_events import ROOT, calendar_build, calendar_layout, calendar_set
@@ -197,7 +197,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             return OVERFLOW, 0.0, 0, 0, 0, 0.0
     else:
         for i in range(n):
-            m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, tmp_j, tmp_s)
+            m = image_scan(i, c, rs, box, nimg, tmp_j, tmp_s)
             if m < 0:
                 return OVERFLOW, 0.0, 0, 0, 0, 0.0
             for k in range(m):
@@ -311,11 +311,16 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
             if use_cells:
                 cell_remove(i, head, nxt, prv, cell_of)
                 cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
-            m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, tmp_j, tmp_s)
-            if m < 0:
-                return OVERFLOW, t, ncoll, nesc, nstale, virial
-            for k in range(m):
-                new_e[k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
+            if use_cells:
+                m = cell_scan(i, c, rs, box, nc, clen, head, nxt, sb, mimg, new_e)
+                if m < 0:
+                    return OVERFLOW, t, ncoll, nesc, nstale, virial
+            else:
+                m = image_scan(i, c, rs, box, nimg, tmp_j, tmp_s)
+                if m < 0:
+                    return OVERFLOW, t, ncoll, nesc, nstale, virial
+                for k in range(m):
+                    new_e[k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
             # only the neighbours that left or came change their lists (i's own self-images
             # are in new_e, written below)
             if use_cells:

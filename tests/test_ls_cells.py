@@ -3,11 +3,14 @@
 import numpy as np
 import pytest
 
-from hardpack._ls_cells import build_lists, cell_index, cell_insert, find_neighbours
+from hardpack._ls_cells import build_lists, cell_index, cell_insert, cell_scan, image_scan
 from hardpack.generator import _grid
+
+MIMG, SB = 1, 5          # the kernel's image range and code bits in the cell mode
 
 
 def build(c, rs, box, use_cells, nc, clen, nimg, cap=256):
+    """Every particle's (j, s) set by the cell scan (packed entries) or the all-images scan."""
     n = c.shape[0]
     head = np.full(int(np.prod(nc)), -1, np.int32)
     nxt = np.full(n, -1, np.int32)
@@ -18,11 +21,17 @@ def build(c, rs, box, use_cells, nc, clen, nimg, cap=256):
             cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
     out = []
     for i in range(n):
-        oj = np.empty(cap, np.int32)
-        os_ = np.empty((cap, 3), np.int8)
-        m = find_neighbours(i, c, rs, box, use_cells, nc, clen, head, nxt, nimg, oj, os_)
-        assert m >= 0
-        out.append({(int(oj[k]), tuple(int(s) for s in os_[k])) for k in range(m)})
+        if use_cells:
+            oe = np.empty((1, cap), np.int32)
+            m = cell_scan(i, c, rs, box, nc, clen, head, nxt, SB, MIMG, oe[0])
+            assert m >= 0
+            out.append(unpack(oe, np.array([m], np.int32), SB, MIMG)[0])
+        else:
+            oj = np.empty(cap, np.int32)
+            os_ = np.empty((cap, 3), np.int8)
+            m = image_scan(i, c, rs, box, nimg, oj, os_)
+            assert m >= 0
+            out.append({(int(oj[k]), tuple(int(s) for s in os_[k])) for k in range(m)})
     return out
 
 
@@ -41,15 +50,26 @@ def test_cells_match_all_images_and_are_symmetric(rng):
             assert (i, tuple(-x for x in s)) in fast[j]
 
 
-def test_find_neighbours_reports_overflow(rng):
+def test_scans_report_overflow(rng):
     c = rng.random((50, 3)) * 3.0
     rs = np.full(50, 0.8)
     box = np.full(3, 3.0)
     use, nc, clen, nimg = _grid(box, 1.6, 50)
     oj = np.empty(4, np.int32)
     os_ = np.empty((4, 3), np.int8)
+    assert image_scan(0, c, rs, box, nimg, oj, os_) == -1
+    box = np.full(3, 9.0)
+    c = rng.random((400, 3)) * box
+    rs = np.full(400, 0.8)
+    use, nc, clen, nimg = _grid(box, 1.6, 400)
+    assert use
     head = np.full(int(np.prod(nc)), -1, np.int32)
-    assert find_neighbours(0, c, rs, box, False, nc, clen, head, np.full(50, -1, np.int32), nimg, oj, os_) == -1
+    nxt = np.full(400, -1, np.int32)
+    prv = np.full(400, -1, np.int32)
+    cell_of = np.full(400, -1, np.int32)
+    for i in range(400):
+        cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
+    assert cell_scan(0, c, rs, box, nc, clen, head, nxt, SB, MIMG, np.empty(2, np.int32)) == -1
 
 
 def unpack(nb, nb_n, sb, mimg):
