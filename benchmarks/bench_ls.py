@@ -3,7 +3,8 @@
 Measures, on one core:
 1. collisions/s of the monodisperse hard-sphere fluid at φ = 0.50, N = 10^4 (no growth);
 2. wall time, collisions, final φ and p to jam N = 10^3 and 10^4 from φ = 0.3 at growth
-   rates 1e-1, 1e-2 (and 1e-3 for N = 10^3; N = 10^4 at 1e-3 and N = 10^5 with --big);
+   rates 1e-1, 1e-2 (and 1e-3 for N = 10^3; N = 10^4 at 0.02 (the default) and 1e-3 and N = 10^5
+   with --big);
 3. peak memory (ru_maxrss of a child process) for N = 10^5;
 4. the same jams with the PyPI package ``spheropack`` (stop at p = 1e12), if it imports;
 5. with --accuracy: final φ and Z − 6 (non-rattlers, gap < 1e3/p) versus growth rate and
@@ -121,7 +122,7 @@ def accuracy_table(n=1000, seed=1):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the N=10^4 jams")
-    ap.add_argument("--big", action="store_true", help="add N=10^4 at 1e-3 and N=10^5 jams (long)")
+    ap.add_argument("--big", action="store_true", help="add N=10^4 at 0.02 and 1e-3 and N=10^5 jams (long)")
     ap.add_argument("--accuracy", action="store_true", help="the accuracy-versus-time table (N=1000)")
     ap.add_argument("--no-spheropack", action="store_true")
     ap.add_argument("--output", default=str(ROOT / "benchmarks" / "results" / "ls.json"))
@@ -138,7 +139,7 @@ def main(argv=None):
     if not args.quick:
         cases += [(10_000, 0.1), (10_000, 0.01)]
     if args.big:
-        cases += [(10_000, 0.001), (100_000, 0.1), (100_000, 0.01)]
+        cases += [(10_000, 0.02), (10_000, 0.001), (100_000, 0.1), (100_000, 0.01)]
     else:
         res["notes"].append("N=10^4 at 1e-3 and N=10^5 jams not run by default (use --big)")
     for n, g in cases:

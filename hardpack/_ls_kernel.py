@@ -10,7 +10,8 @@ and accurate near jamming.
 
 Positions are never advanced one by one: particle i stores ``x0`` with
 ``x_i(t) = x0_i + v_i t`` inside the window (rewritten at each of its
-collisions so that x(t) is continuous).  Windows are short (near jamming a
+collisions, and at a shell escape only if i is wrapped back into the box, so
+that x(t) is continuous).  Windows are short (near jamming a
 window lasts ~1e-10 time units) and the time origin is reset at each one, so
 ``v t`` stays small and no precision is lost.
 
@@ -19,8 +20,10 @@ a collision with one neighbour, the escape from its neighbour shell, or, at
 the start of a window, "predict" (no event known yet).  After any event the
 next events of the particles involved are predicted at one place in the loop
 and moved in the calendar; a collision predicted with a partner that has
-changed course since (its collision counter moved) is stale and is predicted
-again when it comes up.  The hot loop calls no function that takes arrays
+changed course since (its counter ``cnt`` moved: a collision, or a wrap into
+the box, which changes the image codes towards it) is stale and is predicted
+again when it comes up.  A shell escape without a wrap leaves the particle's
+trajectory untouched, so the events that others predicted with it stay valid.  The hot loop calls no function that takes arrays
 except the calendar update and, on shell escapes, the cell and list helpers:
 such calls cost more than the arithmetic here, and the helpers are compiled
 without reference counting (``JIT_HELPER``) so that passing an array costs no
@@ -36,7 +39,9 @@ a particle's list in one cache line and limits N to 2^26 − 1
 A prediction first gathers the neighbours' relative positions and velocities
 into small contiguous buffers and then computes all pair times in one
 branch-free loop that the compiler vectorises (bit-identical results, about
-1.5× faster at N = 10^4 than the pair-by-pair loop).
+1.5× faster at N = 10^4 than the pair-by-pair loop).  The gather loads a
+neighbour's whole row before its first store: the compiler must assume that
+the buffer stores alias ``P`` and would otherwise load velocities twice.
 
 Status codes returned by :func:`run_window`:
 0 the end time was reached, 1 the collision budget was used up,
