@@ -91,6 +91,17 @@ def calendar_build(tkey, tid, base):
 
 
 @njit(**JIT_HELPER)
+def _pick(ka, ia, kb, ib):
+    """The earlier of two (key, id) entries, the first on ties, without a branch.
+
+    The id is selected through an integer mask: numba/LLVM turns ``a if c
+    else b`` on ids into a branch, which mispredicts half the time here.
+    """
+    m = -np.int64(kb < ka)
+    return min(ka, kb), ia ^ ((ia ^ ib) & m)
+
+
+@njit(**JIT_HELPER)
 def calendar_set(tkey, tid, lm, i, k, base):
     """Give particle ``i`` the event time ``k`` and update its path to the root (O(log N)).
 
@@ -114,19 +125,10 @@ def calendar_set(tkey, tid, lm, i, k, base):
         k1 = max(k1, lm[lo + _U1])
         k2 = max(k2, lm[lo + _U2])
         k3 = max(k3, lm[lo + _U3])
-        # selects written as masks: numba/LLVM would turn `a if c else b` on ids into branches
-        ma = -np.int64(k1 < k0)
-        ka = min(k0, k1)
-        ia = i0 ^ ((i0 ^ i1) & ma)
-        mb = -np.int64(k3 < k2)
-        kb = min(k2, k3)
-        ib = i2 ^ ((i2 ^ i3) & mb)
-        mc = -np.int64(kb < ka)
-        ks = min(ka, kb)
-        isib = ia ^ ((ia ^ ib) & mc)
-        mt = -np.int64(ks < kw)
-        kw = min(ks, kw)
-        iw = iw ^ ((iw ^ isib) & mt)
+        ka, ia = _pick(k0, i0, k1, i1)
+        kb, ib = _pick(k2, i2, k3, i3)
+        ks, isib = _pick(ka, ia, kb, ib)
+        kw, iw = _pick(kw, iw, ks, isib)
         pos = (pos >> _U2) + _U2
     tkey[ROOT] = kw
     tid[ROOT] = iw
