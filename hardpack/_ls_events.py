@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._numba import JIT_HELPER
+from ._numba import JIT, JIT_HELPER
 
 INF = math.inf
 ROOT = 3
@@ -65,10 +65,12 @@ def calendar_layout(n):
     return base, base + 4 * ((n + 3) // 4)
 
 
+@njit(**JIT)
 def lane_masks():
-    """The 16 lane masks ``lm`` (see the module docstring)."""
+    """The 16 lane masks ``lm`` (see the module docstring); allocates, so plain ``JIT``."""
     lm = np.full(16, -INF)
-    lm[[0, 5, 10, 15]] = INF
+    for q in range(4):
+        lm[5 * q] = INF
     return lm
 
 

@@ -23,8 +23,9 @@ and moved in the calendar; a collision predicted with a partner that has
 changed course since (its counter ``cnt`` moved: a collision, or a wrap into
 the box, which changes the image codes towards it) is stale and is predicted
 again when it comes up.  A shell escape without a wrap leaves the particle's
-trajectory untouched, so the events that others predicted with it stay valid.  The hot loop calls no function that takes arrays
-except the calendar update and, on shell escapes, the cell and list helpers:
+trajectory untouched, so the events that others predicted with it stay valid.
+The hot loop calls no function that takes arrays except the calendar update
+and, on shell escapes, the cell and list helpers:
 such calls cost more than the arithmetic here, and the helpers are compiled
 without reference counting (``JIT_HELPER``) so that passing an array costs no
 atomic increments.  On a shell escape only the neighbours that left or came
@@ -59,7 +60,7 @@ from numba import njit
 from ._ls_cells import (build_lists, cell_index, cell_insert, cell_remove, cell_scan, image_code, image_scan,
                         list_append, list_has, list_remove)
 from ._ls_collide import escape_time, pair_time
-from ._ls_events import ROOT, calendar_build, calendar_layout, calendar_set
+from ._ls_events import ROOT, calendar_build, calendar_layout, calendar_set, lane_masks
 from ._numba import JIT
 
 OK_TIME = 0
@@ -152,9 +153,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     base, tsize = calendar_layout(n)
     tkey = np.full(tsize, INF)
     tid = np.zeros(tsize, np.int32)
-    lm = np.full(16, -INF)               # lane masks: see hardpack._ls_events
-    for q in range(4):
-        lm[5 * q] = INF
+    lm = lane_masks()
     ev = np.empty((n, 2), np.int32)
     tmp_j = np.empty(cap, np.int32)
     tmp_s = np.empty((cap, 3), np.int8)
@@ -313,22 +312,13 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                 c[i, d] = xd
             rs[i] = 0.5 * P[i, 3] * (sigma0 + gamma * t) + skin
             P[i, 7] = rs[i]
+            # only the neighbours that left or came change their lists
             if use_cells:
                 cell_remove(i, head, nxt, prv, cell_of)
                 cell_insert(i, cell_index(c, i, nc, clen), head, nxt, prv, cell_of)
-            if use_cells:
                 m = cell_scan(i, c, rs, box, nc, clen, head, nxt, sb, mimg, new_e)
                 if m < 0:
                     return OVERFLOW, t, ncoll, nesc, nstale, virial
-            else:
-                m = image_scan(i, c, rs, box, nimg, tmp_j, tmp_s)
-                if m < 0:
-                    return OVERFLOW, t, ncoll, nesc, nstale, virial
-                for k in range(m):
-                    new_e[k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
-            # only the neighbours that left or came change their lists (i's own self-images
-            # are in new_e, written below)
-            if use_cells:
                 # in the cell mode a neighbour appears once (cells ≥ the largest shell pair
                 # reach, ≥ 3 per direction), so a per-particle mark finds old ∩ new in O(m)
                 for k in range(m_old):
@@ -354,6 +344,12 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
                             return OVERFLOW, t, ncoll, nesc, nstale, virial
                     nb[i, k] = e
             else:
+                m = image_scan(i, c, rs, box, nimg, tmp_j, tmp_s)
+                if m < 0:
+                    return OVERFLOW, t, ncoll, nesc, nstale, virial
+                for k in range(m):
+                    new_e[k] = (tmp_j[k] << sb) | image_code(tmp_s[k, 0], tmp_s[k, 1], tmp_s[k, 2], mimg)
+                # (i's own self-images are in new_e, written below)
                 for k in range(m_old):
                     e = old_e[k]
                     jj = e >> sb
