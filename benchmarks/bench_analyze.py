@@ -2,7 +2,7 @@
 
 Targets (issue 4): analyze on N = 10^4 in < 5 s on one core, N = 10^5 in < 60 s.
 Inputs:
-- N = 10000: the third-party jammed packing in ../shared/validation/packing-generation-n10000
+- N = 10000: the third-party jammed packing in tests/data/packing-generation-n10000
   (force-biased algorithm, φ = 0.6465, contact diameter 1);
 - N = 80000: that packing replicated 2×2×2 (still jammed: the same periodic structure);
 - N = 108000: a perturbed FCC lattice (30³ cells, radii shrunk to φ = 0.64, Gaussian
@@ -34,7 +34,7 @@ one_core()
 from hardpack import Packing  # noqa: E402
 from hardpack.export import read_xyzd  # noqa: E402
 
-VALIDATION = HERE.parents[1] / "shared" / "validation" / "packing-generation-n10000" / "packing.xyzd"
+VALIDATION = HERE.parent / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd"
 
 
 def inputs(quick):

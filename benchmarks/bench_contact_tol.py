@@ -1,7 +1,7 @@
 """Effect of the hard-sphere contact tolerance on Z, g_z(0) and rattlers (docs/analysis.md).
 
 Inputs: the third-party jammed packing (N = 10000, φ = 0.6465, force-biased algorithm,
-../shared/validation/packing-generation-n10000) and every data_small/*.h5 present
+tests/data/packing-generation-n10000) and every data_small/*.h5 present
 (LS packings from hardpack, when they exist).
 Run:  .venv/bin/python benchmarks/bench_contact_tol.py
 Writes benchmarks/results/contact_tol.json and prints a table.
@@ -22,7 +22,7 @@ from hardpack import read  # noqa: E402
 from hardpack.export import read_xyzd  # noqa: E402
 from compare.coordination import Coordination, hard_sphere_contacts  # noqa: E402
 
-VALIDATION = HERE.parents[1] / "shared" / "validation" / "packing-generation-n10000" / "packing.xyzd"
+VALIDATION = HERE.parent / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd"
 TOLS = (1e-12, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 4e-2)
 
 

@@ -2,7 +2,7 @@
 and freud's single-precision cells versus the float64 refinement.
 
 Input: the third-party jammed packing (N = 10000, φ = 0.6465) in
-../shared/validation/packing-generation-n10000 and an FCC crystal (N = 4000).
+tests/data/packing-generation-n10000 and an FCC crystal (N = 4000).
 Reference: exact cells (freud topology, float64 half-space intersection).
 Run:  .venv/bin/python benchmarks/bench_voronoi_accuracy.py
 Writes benchmarks/results/voronoi_accuracy.json and prints two tables.
@@ -28,7 +28,7 @@ from hardpack import Packing  # noqa: E402
 from hardpack.export import read_xyzd  # noqa: E402
 from compare.voronoi import Voronoi, VoronoiQuadrature  # noqa: E402
 
-VALIDATION = HERE.parents[1] / "shared" / "validation" / "packing-generation-n10000" / "packing.xyzd"
+VALIDATION = HERE.parent / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd"
 
 
 def fcc(n):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,10 @@ from .gz import GZ
 
 #: Relative radius spread std(R)/mean(R) above which a packing counts as polydisperse.
 POLY_TOL = 1e-3
+
+class NoContactsWarning(UserWarning):
+    """A packing has no contacts at the analysis' contact tolerance: every sphere is a rattler."""
+
 
 #: Keys of the row returned by :func:`analyze`, in table order.
 ROW_KEYS = ("file", "N", "phi", "polydispersity", "Z", "Z_source", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "Z_forces", "z",
@@ -111,6 +116,10 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     coord.compute(p, pairs=(i[near], j[near], gap[near]))
     timings["rattlers"] = time.perf_counter() - t
     prog.say("coordination done")
+    notes = []
+    if coord.n_rattlers == p.n:
+        notes.append(_no_contacts_message(name, coord, sg, contact_tol, min_contacts))
+        warnings.warn(notes[-1], NoContactsWarning, stacklevel=2)
 
     t = time.perf_counter()
     prog.say("Voronoi cells (freud) ...")
@@ -158,10 +167,35 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
         "contact_tol": float(contact_tol),
         "h_z": float(h_z),
         "timings": timings,
+        "warnings": notes,
     }
     if details:
         return row, {"gz": gz, "coordination": coord, "voronoi": vor, "quadrature": quad, "packing": p}
     return row
+
+
+def _no_contacts_message(name, coord, sorted_gaps, contact_tol, min_contacts) -> str:
+    """Why every sphere of a packing came out a rattler, and what to change."""
+    where = f"{Path(name).name}: " if name else ""
+    if coord.Z_source == "forces":
+        return (f"{where}every sphere is a rattler: no sphere has {min_contacts} force-carrying contacts in the "
+                "file's contact table, so Z is undefined; is the packing relaxed under a load?")
+    if sorted_gaps.size == 0:
+        return (f"{where}every sphere is a rattler and no two spheres are within the g_z range: no contact "
+                f"at the contact tolerance {contact_tol:g}, so Z is undefined")
+    smallest = float(sorted_gaps[0])
+    tip = (f"if the stored radii are smaller than the contact radii (as in some other codes' files), rescale them, "
+           f"or count such gaps as contacts with --contact-tol {_round_up(smallest * 1.01)}"
+           if smallest > contact_tol else "lower --min-contacts or check the contact tolerance")
+    return (f"{where}every sphere is a rattler: no sphere has {min_contacts} contacts at the contact tolerance "
+            f"(relative gap <= {contact_tol:g}), so Z is undefined. The smallest relative gap between two spheres is "
+            f"{smallest:.3g}; {tip}")
+
+
+def _round_up(x: float) -> str:
+    """``x`` rounded up to two significant digits, as text (a tolerance to suggest)."""
+    e = math.floor(math.log10(x)) - 1
+    return f"{math.ceil(x / 10.0 ** e) * 10.0 ** e:.2g}"
 
 
 def json_safe(obj):

@@ -23,6 +23,19 @@ def _common(p):
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
+def _warn_to_stderr(command):
+    """Show analysis warnings as ``coordinon COMMAND: warning: ...`` lines (not Python's file:line form)."""
+    import warnings
+
+    from .analyze import NoContactsWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"coordinon {command}: warning: {message}", file=sys.stderr, flush=True)
+
+    warnings.showwarning = show
+    warnings.simplefilter("always", NoContactsWarning)  # once per file, not once per code line
+
+
 def _kwargs(args):
     return dict(dr=args.dr, contact_tol=args.contact_tol, n_directions=args.directions,
                 min_contacts=args.min_contacts, h_z=args.h_z, progress=not args.quiet)
@@ -31,6 +44,7 @@ def _kwargs(args):
 def _cmd_analyze(args) -> int:
     from .analyze import analyze, format_table, json_safe
 
+    _warn_to_stderr("analyze")
     rows = []
     for path in args.files:
         row = analyze(path, **_kwargs(args))
@@ -55,6 +69,7 @@ def register_analyze(sub) -> None:
 def _cmd_report(args) -> int:
     from .report import write_report
 
+    _warn_to_stderr("report")
     kw = _kwargs(args)
     h_z = kw.pop("h_z")
     progress = kw.pop("progress")

@@ -9,10 +9,18 @@ this needs the system libraries ``libEGL.so.1`` with a Mesa EGL driver
 (Debian/Ubuntu packages ``libegl1`` and ``libegl-mesa0``) or, for VTK builds
 that use OSMesa, ``libOSMesa.so`` (package ``libosmesa6``).  If no context can
 be created, :func:`render` raises :class:`RenderError` naming them.
+
+The render window class is picked before VTK opens one, so that a machine
+without a display prints nothing: VTK's default X window would first try the
+X server and log ``bad X server connection`` before falling back.  Each
+candidate (:data:`WINDOWS`) is tried in a child process and the first that
+renders is set as ``VTK_DEFAULT_OPENGL_WINDOW`` for this process; a value the
+user set is kept as it is.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -22,6 +30,10 @@ from ._checks import check_positive
 
 #: Quantities that ``color`` may name.
 COLOR_KEYS = ("Z", "z", "radius", "ws", "rattler", "none")
+
+#: Off-screen render windows tried in order on a machine without a display (``DISPLAY`` unset);
+#: with a display, VTK's default window is tried first.
+WINDOWS = ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow")
 
 _PROBE = r"""
 import pyvista as pv
@@ -56,14 +68,30 @@ def check_rendering(timeout: float = 60.0) -> None:
     """
     if _PROBED:
         return
-    try:
-        res = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        raise RenderError(f"{_HELP} (probe timed out after {timeout:.0f} s)") from None
-    if res.returncode != 0:
+    key = "VTK_DEFAULT_OPENGL_WINDOW"
+    if os.environ.get(key):
+        candidates = [os.environ[key]]
+    else:
+        candidates = ([None] if os.environ.get("DISPLAY") else []) + list(WINDOWS)
+    failures = []
+    for window in candidates:
+        env = dict(os.environ)
+        if window is not None:
+            env[key] = window
+        try:
+            res = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                                 timeout=timeout, env=env)
+        except subprocess.TimeoutExpired:
+            failures.append(f"{window or 'default window'}: probe timed out after {timeout:.0f} s")
+            continue
+        if res.returncode == 0:
+            if window is not None:
+                os.environ[key] = window
+            _PROBED.append(window)
+            return
         tail = (res.stderr or "").strip().splitlines()[-1:] or [""]
-        raise RenderError(f"{_HELP} (probe exit status {res.returncode}: {tail[0][:200]})")
-    _PROBED.append(True)
+        failures.append(f"{window or 'default window'}: exit status {res.returncode}: {tail[0][:160]}")
+    raise RenderError(f"{_HELP} (tried {'; '.join(failures)})")
 
 
 def _particle_scalars(packing, color, coord, quad):

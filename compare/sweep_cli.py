@@ -40,7 +40,8 @@ def register(subparsers) -> None:
         "sweep", help="run a sweep over N, seeds, protocols and μ on Dask (resumable)",
         description="Generate, relax and analyse every run of a sweep file as Dask tasks, write one packing "
                     "file per run and the sweep index, then draw the report. Exit status 1 if any run failed.")
-    p.add_argument("sweep_file", help="sweep file (TOML), e.g. sweeps/paper.toml")
+    p.add_argument("sweep_file", help="sweep file (TOML) or built-in sweep name, e.g. smoke or sweeps/paper.toml "
+                                      "(`coordinon scenes` lists the built-in ones)")
     p.add_argument("-o", "--output", default=None,
                    help="output folder (default: [sweep] output of the file, else runs/<name>)")
     p.add_argument("--resume", action="store_true",

@@ -478,10 +478,11 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
 
 
 def load_sweep(path, *, check_targets: bool = True) -> SweepConfig:
-    """Read and validate a sweep file (see :func:`parse_sweep`)."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such sweep file")
+    """Read and validate a sweep file, given by path or built-in name (``"smoke"``; see
+    :func:`parse_sweep`)."""
+    from hardpack.builtin import resolve
+
+    path = resolve("sweep", path)
     return parse_sweep(path.read_text(), path, check_targets=check_targets)
 
 

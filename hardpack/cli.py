@@ -10,7 +10,9 @@ imports relax or compare.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 from importlib.metadata import entry_points
 
@@ -18,7 +20,7 @@ import numpy as np
 
 from ._version import __version__
 
-_BUILTIN = ("generate", "info", "export")
+_BUILTIN = ("generate", "info", "export", "scenes")
 
 
 def _load_commands(sub):
@@ -57,11 +59,22 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
+        sys.stdout.flush()      # a closed pipe shows here, inside the handler below
+        return status
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, TypeError, FileNotFoundError, FileExistsError) as exc:
+    except BrokenPipeError:
+        # the reader went away (`coordinon info ... | head`): stop quietly, as cat or grep do;
+        # stdout goes to /dev/null so that the interpreter's final flush does not complain
+        with contextlib.suppress(OSError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 141              # 128 + SIGPIPE, the status of a command a closed pipe stopped
+    except (ValueError, TypeError, OSError) as exc:
+        # OSError covers FileNotFoundError, FileExistsError, IsADirectoryError, PermissionError, ...;
+        # the message names the path (its filename, if the OS error carries one)
         print(f"coordinon {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
@@ -162,3 +175,22 @@ def register_export(sub) -> None:
     p.add_argument("--density", type=float, default=1.0,
                    help="LAMMPS: mass density of every sphere (default 1.0, mass per length³)")
     p.set_defaults(func=_cmd_export)
+
+
+# ------------------------------------------------------------------ scenes
+def _cmd_scenes(args) -> int:
+    from . import builtin
+
+    for kind, title in (("scene", "scenes (coordinon relax NAME)"), ("sweep", "sweeps (coordinon sweep NAME)"),
+                        ("packing", "packings (coordinon relax SCENE --input NAME)")):
+        print(f"built-in {title}, in {builtin.folder(kind)}:")
+        for name in builtin.names(kind):
+            print(f"  {name:20s} {builtin.summary(builtin.resolve(kind, name))}")
+    return 0
+
+
+def register_scenes(sub) -> None:
+    p = sub.add_parser("scenes", help="list the built-in scenes, sweep files and shipped packings, one line each",
+                       description="List the scenes, sweep files and small packings that come with coordinon; "
+                                   "each can be given by name where a file is asked for.")
+    p.set_defaults(func=_cmd_scenes)

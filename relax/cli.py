@@ -38,10 +38,13 @@ def output_name(scene, mu: float, outdir=".") -> Path:
 
 
 def add_arguments(p: argparse.ArgumentParser, series: bool = False) -> None:
-    p.add_argument("scene", help="scene file (TOML), e.g. scenes/rcp-line.toml")
+    p.add_argument("scene", help="scene file (TOML) or built-in scene name, e.g. rcp-line or scenes/rcp-line.toml "
+                                 "(`coordinon scenes` lists the built-in ones)")
     p.add_argument("--mu", type=parse_mu_list, default=None,
                    help="friction coefficient(s), comma separated (default: the scene's)")
-    p.add_argument("--input", default=None, help="start from this packing file instead of the scene's input")
+    p.add_argument("--input", default=None,
+                   help="start from this packing file (or built-in packing name, e.g. ls_n300_s1) "
+                        "instead of the scene's input")
     p.add_argument("-o", "--output", default=None, help="output packing (.h5); one μ only")
     p.add_argument("--outdir", default=".", help="folder for default output names (<scene>_mu<mu>.h5)")
     p.add_argument("--resume", action="store_true", help="continue from the output's checkpoint")
@@ -52,6 +55,7 @@ def add_arguments(p: argparse.ArgumentParser, series: bool = False) -> None:
 
 def run_command(args) -> int:
     from hardpack import read
+    from hardpack.builtin import resolve
 
     from .driver import run
     from .scene import Scene
@@ -64,7 +68,7 @@ def run_command(args) -> int:
         raise ValueError("--checkpoint takes one μ; a series uses <output>.ckpt.npz per μ")
     if not Path(args.outdir).is_dir():
         raise FileNotFoundError(f"--outdir {args.outdir!r} does not exist; create it first")
-    packing = read(args.input) if args.input is not None else None
+    packing = read(resolve("packing", args.input)) if args.input is not None else None
     status = 0
     for mu in mus:
         out = Path(args.output) if args.output is not None else output_name(scene, mu, args.outdir)

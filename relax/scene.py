@@ -150,17 +150,18 @@ class Scene:
     # ----------------------------------------------------------- construction
     @classmethod
     def from_toml(cls, path) -> "Scene":
-        """Read and validate a scene file.
+        """Read and validate a scene file, given by path or by built-in name (``"rcp-line"``).
 
         Raises
         ------
         SceneError
             With ``file:line: key: problem; allowed: ...``.
         FileNotFoundError
+            Neither a file nor a built-in scene (the message lists the built-in scenes).
         """
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"scene file {str(path)!r} not found")
+        from hardpack.builtin import resolve
+
+        path = resolve("scene", path)
         text = path.read_text()
         try:
             data = tomllib.loads(text)

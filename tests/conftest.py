@@ -1,4 +1,5 @@
-"""Shared fixtures.  Third-party reference data live in ../shared/validation/ (CI has it too)."""
+"""Shared fixtures.  Third-party reference data are vendored in tests/data/ (each folder with its
+licence and a README naming the source); the tests read nothing outside the repository."""
 
 from pathlib import Path
 
@@ -6,8 +7,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
-VALIDATION = SHARED / "validation"
+VALIDATION = ROOT / "tests" / "data"
 DATA_SMALL = ROOT / "data_small"
 
 
@@ -19,8 +19,10 @@ def rng():
 
 @pytest.fixture(scope="session")
 def validation_dir():
-    if not VALIDATION.is_dir():
-        pytest.fail(f"{VALIDATION} is missing: the shared validation data must sit beside the checkout")
+    """``tests/data``: vendored third-party packings (see each folder's README.md)."""
+    if not (VALIDATION / "packing-generation-n10000" / "packing.xyzd").is_file():
+        pytest.fail(f"{VALIDATION}/packing-generation-n10000 is missing: it is part of the repository "
+                    "(git checkout the tests/data folder)")
     return VALIDATION
 
 

@@ -69,7 +69,9 @@ def test_bad_input_and_small_systems(rng):
     with pytest.raises(ValueError, match="coincide"):
         analyze(p, progress=False)
     few = Packing(rng.uniform(0, 5, (3, 3)), 0.1, 5.0)
-    row = analyze(few, progress=False)
+    from compare.analyze import NoContactsWarning
+    with pytest.warns(NoContactsWarning, match="no two spheres are within the g_z range"):
+        row = analyze(few, progress=False)
     assert row["N"] == 3 and row["vvor_mean"] == pytest.approx(125 / 3)
     tight = Packing(rng.uniform(0, 2, (4, 3)), 0.3, 2.0)
     with pytest.raises(ValueError, match="dr_max"):
@@ -127,3 +129,25 @@ def test_json_safe():
     out = json_safe({"a": float("nan"), "b": [math.inf, -math.inf, np.float64(2.5)], "c": {"d": np.int64(3)}})
     assert out == {"a": None, "b": ["inf", "-inf", 2.5], "c": {"d": 3}}
     json.dumps(out, allow_nan=False)
+
+
+def test_no_contacts_warns_with_smallest_gap(tmp_path, capsys):
+    # radii 1 % smaller than the contact radii (as in files whose stored diameter is not the contact
+    # diameter): every relative gap is 1/0.99 - 1 = 0.0101, no contact at 1e-6, all spheres rattlers
+    from compare.analyze import NoContactsWarning
+    from compare.cli import register_analyze  # noqa: F401  (the command under test)
+    from hardpack.cli import main
+
+    p = fcc(4)
+    shrunk = Packing(p.positions, p.radii * 0.99, p.box)
+    with pytest.warns(NoContactsWarning, match=r"every sphere is a rattler.*smallest relative gap between two "
+                                                r"spheres is 0\.0101.*--contact-tol 0\.011"):
+        row = analyze(shrunk, progress=False, n_directions=50)
+    assert row["n_rattlers"] == 256 and math.isnan(row["Z"]) and len(row["warnings"]) == 1
+    # the suggested tolerance makes the contacts count again: FCC, Z = 12, no warning
+    assert analyze(shrunk, progress=False, n_directions=50, contact_tol=0.011)["warnings"] == []
+    path = tmp_path / "shrunk.h5"
+    shrunk.write(path)
+    assert main(["analyze", str(path), "--quiet", "--directions", "50"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("coordinon analyze: warning: shrunk.h5: every sphere is a rattler")

@@ -37,7 +37,7 @@ def test_fcc_twelve_neighbours():
 
 def test_reproduces_packing_generation_contact_table(baranov):
     """Source: VasiliBaranov/packing-generation example (Zenodo 10.5281/zenodo.580324),
-    ../shared/validation/packing-generation-n10000/contraction_energies.txt, rows with order 0:
+    tests/data/packing-generation-n10000/contraction_energies.txt, rows with order 0:
     pairs with centre distance ≤ d_stored/ratio, rattlers (< 4 contacts) removed recursively;
     columns: total contacts Σ z_i over non-rattlers, number of non-rattlers, contacts per non-rattler.
     Every row must be reproduced exactly (integers) / to print precision (ratio column)."""

@@ -67,3 +67,22 @@ def test_missing_library_message(monkeypatch):
     monkeypatch.setattr(rmod, "_PROBE", "raise SystemExit('no EGL display')")
     with pytest.raises(rmod.RenderError, match="libEGL.so.1.*libOSMesa"):
         rmod.check_rendering()
+
+
+def test_headless_render_prints_nothing_on_stderr(tmp_path):
+    # On a machine without a display VTK's default (X) window logs "bad X server connection"
+    # before it falls back; check_rendering picks an off-screen window first, so a headless
+    # `coordinon render` prints no VTK line at all (it has no progress lines of its own).
+    import os
+    import subprocess
+    import sys
+
+    from conftest import DATA_SMALL
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
+    out = tmp_path / "snap.png"
+    res = subprocess.run([sys.executable, "-m", "hardpack", "render", str(DATA_SMALL / "ls_n300_s1.h5"), "-o",
+                          str(out), "--size", "64x64"], capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert res.stderr == ""
+    assert res.stdout.strip() == f"wrote {out}" and out.stat().st_size > 0

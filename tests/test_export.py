@@ -93,7 +93,7 @@ def test_from_ase_needs_radius_and_orthorhombic_cell(rng):
 
 
 def test_read_xyzd_third_party_packing(validation_dir):
-    # Baranov's packing-generation example (see ../shared/validation/packing-generation-n10000/README.md):
+    # Baranov's packing-generation example (see tests/data/packing-generation-n10000/README.md):
     # N = 10000, L = 20.0823593086113, contact diameter 1 so phi ~= 0.6465.
     p = read_xyzd(validation_dir / "packing-generation-n10000" / "packing.xyzd", diameter=1.0)
     assert p.n == 10000
