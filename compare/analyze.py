@@ -77,6 +77,13 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
         (units of V_g) from (Z, φ); ``mu``/``protocol`` copied from ``info``.
     details : dict, only if ``details=True``
         ``gz`` (:class:`GZ`), ``coordination``, ``voronoi``, ``quadrature`` objects.
+
+    Raises
+    ------
+    ValueError
+        Before any work: a bad parameter, N < 2, coincident centres, spheres overlapping
+        deeper than :data:`hardpack.neighbors.MAX_INPUT_OVERLAP` of the smaller diameter, or a
+        non-finite contact force (the message names the contact).
     """
     from .voronoi import Voronoi, VoronoiQuadrature, kgamma_fit  # numba, freud: only when used
 
@@ -94,6 +101,8 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     quad = VoronoiQuadrature(n_directions=n_directions, seed=seed, progress=progress)
     theory._check_h(h_z)
     check_distinct(p)
+    from hardpack.neighbors import check_overlaps
+    check_overlaps(p.positions, p.radii, p.box, what=name or "packing")   # docs/file-format.md: tolerance
     prog = Progress(f"analyze {Path(name).name or 'packing'}", enabled=progress)
     timings = {}
 
@@ -154,7 +163,7 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
         "z": z,
         "n_rattlers": coord.n_rattlers,
         "ws_mean": quad.ws_mean,
-        "ws_theory": theory.SQRT3_2 / z if z > 0 else float("inf"),
+        "ws_theory": theory.TWO_SQRT3 / z if z > 0 else float("inf"),
         "vvor_mean": float(vor.volumes.mean()),
         "vvor_reduced_mean": float(vred.mean()),
         "vquad_rel_err": float(np.mean(np.abs(quad.volumes / vor.volumes - 1.0))),

@@ -31,11 +31,12 @@ import math
 
 import numpy as np
 
-SQRT3_2 = 2.0 * math.sqrt(3.0)
+#: 2√3, the constant of the volume function w(z) = 2√3/z (Eq. (hamil)).
+TWO_SQRT3 = 2.0 * math.sqrt(3.0)
 #: Random close packing, X = 0: φ_RCP = 6/(6 + 2√3) ≈ 0.634.
-PHI_RCP = 6.0 / (6.0 + SQRT3_2)
+PHI_RCP = 6.0 / (6.0 + TWO_SQRT3)
 #: Random loose packing, X = ∞ and Z = 4: φ_RLP = 4/(4 + 2√3) ≈ 0.536.
-PHI_RLP = 4.0 / (4.0 + SQRT3_2)
+PHI_RLP = 4.0 / (4.0 + TWO_SQRT3)
 #: Upper limit of the isostatic ensemble: z ≤ 2d = 6 (Eq. (coord1)).
 Z_MAX = 6.0
 #: Isostatic Z of infinitely rough spheres, the G-line.
@@ -49,20 +50,20 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(24)
 def w_of_z(z):
     """Eq. (hamil): mean reduced free volume w(z) = 2√3/z of a quasi-particle."""
     z = np.asarray(z, dtype=np.float64)
-    return SQRT3_2 / z
+    return TWO_SQRT3 / z
 
 
 def phi_of_z(z):
     """φ = z/(z + 2√3), i.e. 1/φ = w(z) + 1 with Eq. (hamil)."""
     z = np.asarray(z, dtype=np.float64)
-    out = z / (z + SQRT3_2)
+    out = z / (z + TWO_SQRT3)
     return float(out) if out.ndim == 0 else out
 
 
 def z_of_phi(phi):
     """Inverse of :func:`phi_of_z`: z = 2√3 φ/(1 − φ)."""
     phi = np.asarray(phi, dtype=np.float64)
-    out = SQRT3_2 * phi / (1.0 - phi)
+    out = TWO_SQRT3 * phi / (1.0 - phi)
     return float(out) if out.ndim == 0 else out
 
 
@@ -99,17 +100,17 @@ def _panels(Z, beta, lnh):
     a, b = Z, Z_MAX
     # L'(z) = β 2√3/z² + ln h ; L''(z) = −2 β 2√3 / z³
     def dL(z):
-        return beta * SQRT3_2 / z ** 2 + lnh
+        return beta * TWO_SQRT3 / z ** 2 + lnh
 
     # maximiser of L on [a, b]
     zs = [a, b]
     if beta > 0 and lnh < 0:
-        zc = math.sqrt(beta * SQRT3_2 / -lnh)
+        zc = math.sqrt(beta * TWO_SQRT3 / -lnh)
         if a < zc < b:
             zs.append(zc)
-    L = lambda z: -beta * SQRT3_2 / z + z * lnh  # noqa: E731
+    L = lambda z: -beta * TWO_SQRT3 / z + z * lnh  # noqa: E731
     zmax = max(zs, key=L)
-    curv = abs(2.0 * beta * SQRT3_2 / zmax ** 3)
+    curv = abs(2.0 * beta * TWO_SQRT3 / zmax ** 3)
     slope = abs(dL(zmax))
     scale = min(b - a, 1.0 / max(slope, math.sqrt(curv), 1e-300))
     scale = max(scale, (b - a) * 1e-15)
@@ -135,7 +136,7 @@ def _panels(Z, beta, lnh):
 def _moments(Z, beta, h_z):
     lnh = math.log(h_z)
     z, wq, Lmax = _panels(Z, beta, lnh)
-    w = SQRT3_2 / z
+    w = TWO_SQRT3 / z
     f = np.exp(-beta * w + z * lnh - Lmax) * wq
     s0 = f.sum()
     return s0, float((f * w).sum() / s0), Lmax
@@ -164,7 +165,7 @@ def mean_w(Z, X, h_z: float = H_Z_DEFAULT) -> float:
     """⟨w⟩(Z; X) = −∂ ln Z_iso/∂(1/X): the ensemble mean of Eq. (hamil)'s w(z)."""
     Z = _check_Z(Z)
     if Z == Z_MAX:
-        return SQRT3_2 / Z_MAX
+        return TWO_SQRT3 / Z_MAX
     return _moments(Z, _beta(X), _check_h(h_z))[1]
 
 
@@ -233,7 +234,7 @@ def estimate_compactivity(Z, phi, h_z: float = H_Z_DEFAULT) -> float:
     h = _check_h(h_z)
     if phi >= PHI_RCP:
         return 0.0
-    if phi <= Z / (Z + SQRT3_2):
+    if phi <= Z / (Z + TWO_SQRT3):
         return -0.0
     target = 1.0 / phi - 1.0
 

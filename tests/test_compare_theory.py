@@ -28,9 +28,9 @@ def test_closed_forms():
 def test_mean_w_matches_adaptive_quadrature(Z, X):
     beta = 0.0 if math.isinf(X) else 1 / X
     lnh = math.log(1e-3)
-    Lmax = max(-beta * t.SQRT3_2 / z + z * lnh for z in np.linspace(Z, 6, 2001))
-    f = lambda z: math.exp(-beta * t.SQRT3_2 / z + z * lnh - Lmax)  # noqa: E731
-    num = quad(lambda z: t.SQRT3_2 / z * f(z), Z, 6, epsabs=0, epsrel=1e-12, limit=500)[0]
+    Lmax = max(-beta * t.TWO_SQRT3 / z + z * lnh for z in np.linspace(Z, 6, 2001))
+    f = lambda z: math.exp(-beta * t.TWO_SQRT3 / z + z * lnh - Lmax)  # noqa: E731
+    num = quad(lambda z: t.TWO_SQRT3 / z * f(z), Z, 6, epsabs=0, epsrel=1e-12, limit=500)[0]
     den = quad(f, Z, 6, epsabs=0, epsrel=1e-12, limit=500)[0]
     assert t.mean_w(Z, X) == pytest.approx(num / den, rel=1e-10)
     lz = t.partition_function(Z, X, log=True)
