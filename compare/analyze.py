@@ -18,7 +18,7 @@ import numpy as np
 from . import theory
 from ._checks import as_packing, check_distinct, check_positive
 from ._progress import Progress
-from .coordination import Coordination
+from .coordination import Coordination, force_contacts
 from .gz import GZ
 
 #: Relative radius spread std(R)/mean(R) above which a packing counts as polydisperse.
@@ -103,6 +103,11 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     check_distinct(p)
     from hardpack.neighbors import check_overlaps
     check_overlaps(p.positions, p.radii, p.box, what=name or "packing")   # docs/file-format.md: tolerance
+    if p.contacts is not None:
+        try:
+            force_contacts(p, force_tol)           # a NaN force is an error here, not a dropped contact
+        except ValueError as exc:
+            raise ValueError(f"{name}: {exc}" if name else str(exc)) from None
     prog = Progress(f"analyze {Path(name).name or 'packing'}", enabled=progress)
     timings = {}
 

@@ -20,7 +20,7 @@ def _common(p):
                    help="quadrature directions for Eq. (vor1) (default 400, ~0.1%% error per cell)")
     p.add_argument("--min-contacts", type=int, default=4, help="rattler rule (default 4)")
     p.add_argument("--h-z", type=float, default=1e-3, help="h_z of Eq. (g) for the compactivity estimate")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
 
 
 def _warn_to_stderr(command):
@@ -107,7 +107,8 @@ def _cmd_render(args) -> int:
 def register_render(sub) -> None:
     p = sub.add_parser("render", help="off-screen pyvista snapshot (spheres coloured by Z, force chains)")
     p.add_argument("file", help="packing file")
-    p.add_argument("-o", "--output", required=True, help="PNG path")
+    p.add_argument("-o", "--output", required=True,
+                   help="image path; the suffix picks the format: .png (PNG), .jpg or .jpeg (JPEG)")
     p.add_argument("--color", default="Z", choices=("Z", "z", "radius", "ws", "rattler", "none"), help="per-sphere colour (default Z)")
     p.add_argument("--forces", action="store_true", help="draw force chains (needs a relaxed packing)")
     p.add_argument("--size", default="800x800", help="image size WIDTHxHEIGHT in pixels (default 800x800)")

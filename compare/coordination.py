@@ -65,6 +65,11 @@ def force_contacts(packing, force_tol: float = 0.0):
     -------
     i, j : ndarray of int64 (M',)
     fmag : ndarray (M',) |F_n| (ones if ``fn`` is absent)
+
+    Raises
+    ------
+    ValueError
+        If a force is NaN or infinite (naming the first such contact), or a contact is i == j.
     """
     if packing.contacts is None:
         raise ValueError("contacts: this packing has no contact table; relax it first (coordinon relax) "
@@ -76,6 +81,12 @@ def force_contacts(packing, force_tol: float = 0.0):
         if fn.ndim != 2 or fn.shape[1] != 3:
             raise ValueError(f"contacts['fn']: expected shape (M, 3), got {fn.shape}")
         fmag = np.linalg.norm(fn, axis=1)
+        bad = np.flatnonzero(~np.isfinite(fmag))
+        if bad.size:
+            k = int(bad[0])
+            raise ValueError(f"contacts['fn']: contact {k} (particles {int(i[k])} and {int(j[k])}) has a "
+                             f"non-finite normal force {fn[k].tolist()} ({bad.size} such contact(s)); the "
+                             "relaxation blew up or the file is damaged: relax the packing again")
     else:
         fmag = np.ones(i.shape[0])
     keep = fmag > check_positive("force_tol", force_tol, allow_zero=True)

@@ -116,6 +116,21 @@ def _counts_within(packing, dr, tol):
     return (np.bincount(i, minlength=packing.n) + np.bincount(j, minlength=packing.n)).astype(np.float64)
 
 
+#: Image formats by file suffix (the format follows the suffix; any other suffix is an error).
+IMAGE_FORMATS = {".png": "png", ".jpg": "jpeg", ".jpeg": "jpeg"}
+
+
+def _image_format(path) -> str:
+    """The image format of ``path`` from its suffix; ValueError naming the suffix and the known ones."""
+    from pathlib import Path
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in IMAGE_FORMATS:
+        raise ValueError(f"output: {str(path)!r} has suffix {suffix!r}; images are written as PNG (.png) or "
+                         f"JPEG (.jpg, .jpeg), chosen by the suffix")
+    return IMAGE_FORMATS[suffix]
+
+
 def render(packing, path=None, *, color: str = "Z", forces: bool = False, window_size=(800, 800),
            sphere_resolution: int = 12, tube_scale: float = 0.25, rattler_color="lightgrey",
            contact_tol: float = 1e-6, cmap: str = "viridis", show_scalar_bar: bool = True,
@@ -126,7 +141,9 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
     ----------
     packing : hardpack.Packing or path
     path : str or os.PathLike, optional
-        PNG written atomically.
+        Image written atomically; the suffix picks the format (:data:`IMAGE_FORMATS`:
+        ``.png`` PNG, ``.jpg``/``.jpeg`` JPEG), any other suffix is a ValueError
+        raised before rendering.
     color : {"Z", "z", "radius", "ws", "rattler", "none"}
         Per-particle colour: mechanical contacts, geometrical neighbours
         (Δr = 0.04), radius, w^s, rattler flag, or uniform.
@@ -151,7 +168,7 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
     Raises
     ------
     ValueError
-        Unknown ``color``, ``forces`` without a force table, bad sizes.
+        Unknown ``color``, ``forces`` without a force table, bad sizes, an unknown image suffix.
     RenderError
         Rendering cannot start (message names the missing system library).
     """
@@ -160,6 +177,7 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
 
     if color not in COLOR_KEYS:
         raise ValueError(f"color: expected one of {COLOR_KEYS}, got {color!r}")
+    image_format = None if path is None else _image_format(path)
     w, h = (int(x) for x in window_size)
     if w < 16 or h < 16 or w > 8192 or h > 8192:
         raise ValueError(f"window_size: expected two integers in [16, 8192], got {window_size!r}")
@@ -239,6 +257,6 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
         from hardpack.atomic import atomic_path
         import matplotlib.image
 
-        with atomic_path(path, suffix=".png") as tmp:
-            matplotlib.image.imsave(tmp, img, format="png")
+        with atomic_path(path) as tmp:
+            matplotlib.image.imsave(tmp, img, format=image_format)   # JPEG through Pillow (matplotlib's)
     return img

@@ -5,7 +5,9 @@ Imports here stay light: Dask, numba and the stages load only when the command r
 
 from __future__ import annotations
 
+import shlex
 import signal
+import sys
 
 
 def _interrupt(signum, frame):
@@ -25,6 +27,12 @@ def _cmd_sweep(args) -> int:
         result = run_sweep(config, outdir=args.output, resume=args.resume, scheduler=args.scheduler,
                            workers=args.workers, report=False if args.no_report else None,
                            progress=not args.quiet)
+    except KeyboardInterrupt:
+        outdir = args.output if args.output is not None else config.output
+        again = ["coordinon", "sweep", str(args.sweep_file)] + (["-o", str(args.output)] if args.output else [])
+        print(f"coordinon sweep: interrupted; the runs finished so far are kept in {outdir} and the index is "
+              f"written; continue with: {shlex.join(again + ['--resume'])}", file=sys.stderr)
+        return 130
     finally:
         signal.signal(signal.SIGTERM, old)
     unconverged = sum(r["status"] == "unconverged" for r in result.rows)

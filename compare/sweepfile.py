@@ -343,6 +343,20 @@ def _packing_file(path, text, base: Path, generator: dict, n: tuple, seeds: tupl
         raise _err(path, text, "generator", "packing",
                    f"packing file {str(resolved)!r} does not exist (the path {value!r} is relative to "
                    "the sweep file); make it with `coordinon generate`, or fix the path")
+    # read it now: a damaged file must stop the sweep before any run, not fail the runs that need it
+    import hardpack
+    from hardpack.neighbors import check_overlaps
+
+    try:
+        packing = hardpack.read(resolved)
+        check_overlaps(packing.positions, packing.radii, packing.box, what=str(resolved))
+    except (ValueError, TypeError, OSError, KeyError) as exc:
+        why = str(exc) if str(resolved) in str(exc) else f"{str(resolved)!r}: {exc}"
+        raise _err(path, text, "generator", "packing", f"the packing file cannot be used: {why}") from None
+    if packing.n != n[0]:
+        raise _err(path, text, "generator", "packing",
+                   f"packing file {str(resolved)!r} holds N = {packing.n} spheres but the sweep has n = {n[0]}; "
+                   f"set [sweep] n = {packing.n}, or give the packing of N = {n[0]}")
     return resolved
 
 
@@ -360,8 +374,11 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     check_targets : bool
         Also check that the scene files exist and that ``[generator]``,
         ``[relax] options`` and ``[analysis] options`` name real arguments of
-        ``hardpack.generate``, ``relax.run`` and ``compare.analyze`` (imports them).
-        The file of ``[generator] packing`` is checked in any case.
+        ``hardpack.generate``, ``relax.driver.run`` (which ``relax.run`` calls)
+        and ``compare.analyze`` (imports them).
+        The file of ``[generator] packing`` is checked in any case: it is read
+        (a truncated file, NaN coordinates, overlaps beyond
+        ``hardpack.neighbors.MAX_INPUT_OVERLAP``) and its N must be the sweep's N.
 
     Returns
     -------
@@ -459,8 +476,9 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     if check_targets and runner == DEFAULT_RUNNER:
         _check_signature(label, text, "generator", None, generator, "hardpack.generator:generate",
                          fixed=("n", "seed", "progress"))
-        _check_signature(label, text, "relax", "options", relax_options, "relax:run",
-                         fixed=("mu", "progress"))
+        # relax.run forwards **kwargs to relax.driver.run: check against the function that takes them
+        _check_signature(label, text, "relax", "options", relax_options, "relax.driver:run",
+                         fixed=("scene", "packing", "mu", "progress"))
         _check_signature(label, text, "analysis", "options", analysis_options, "compare:analyze")
 
     dask_cfg = {k: get("dask", k) for k in _SCHEMA["dask"]}

@@ -47,7 +47,12 @@ the buffer stores alias ``P`` and would otherwise load velocities twice.
 Status codes returned by :func:`run_window`:
 0 the end time was reached, 1 the collision budget was used up,
 2 a neighbour list overflowed (grow ``cap`` and repeat the window from the
-same input), 3 a sphere touched its own periodic image (box too small).
+same input), 3 a sphere touched its own periodic image (box too small),
+4 the event budget ``max_events`` was used up (every event counts: collisions,
+shell escapes, stale predictions).  The event budget bounds the work of one
+call whatever the input, so that the Python driver regains control (and its
+signal handlers run) within a bounded time even when no collision counts,
+e.g. when event times underflow to 0.
 """
 
 from __future__ import annotations
@@ -67,6 +72,7 @@ OK_TIME = 0
 OK_COLLISIONS = 1
 OVERFLOW = 2
 SELF_CONTACT = 3
+EVENT_LIMIT = 4
 
 INF = math.inf
 # event record ev[i] = (entry, partner count): entry ≥ 0 is a collision with the packed
@@ -86,8 +92,8 @@ def _wrap(i, x, box):
 
 
 @njit(**JIT)
-def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cells, nc, clen, nimg):
-    """Run events from time 0 until ``t_end`` or ``max_coll`` collisions.
+def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cells, nc, clen, nimg, max_events):
+    """Run events from time 0 until ``t_end``, ``max_coll`` collisions or ``max_events`` events.
 
     Parameters
     ----------
@@ -117,6 +123,11 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         Cells per direction and their lengths.
     nimg : int64 (3,)
         Images to scan per direction in the small-box mode.
+    max_events : int
+        Event budget of the window (collisions, shell escapes and stale
+        events together); the driver gives
+        ``EVENTS_PER_COLLISION × max_coll + EVENTS_PER_SPHERE × N``
+        (:mod:`hardpack.generator`).
 
     Returns
     -------
@@ -221,6 +232,7 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
     virial = 0.0
     t = 0.0
     status = OK_TIME
+    nev = 0
     while True:
         i = tid[ROOT]
         te = tkey[ROOT]
@@ -231,6 +243,10 @@ def run_window(x, v, a, box, sigma0, gamma, t_end, max_coll, skin, cap, use_cell
         if ncoll >= max_coll:
             status = OK_COLLISIONS
             break
+        if nev >= max_events:
+            status = EVENT_LIMIT
+            break
+        nev += 1
         t = te
         npred = 1
         j = -1

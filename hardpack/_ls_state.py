@@ -98,13 +98,19 @@ def load_state(path) -> LSState:
         fmt = f.attrs.get("format")
         if isinstance(fmt, bytes):
             fmt = fmt.decode()
-        if fmt != STATE_FORMAT or int(f.attrs.get("format_version", -1)) != STATE_VERSION:
+        version = f.attrs.get("format_version")
+        if fmt != STATE_FORMAT or not isinstance(version, (int, np.integer)) or int(version) != STATE_VERSION:
             raise ValueError(f"checkpoint {path}: not an LS checkpoint of version {STATE_VERSION} "
-                             f"(format={fmt!r}); start without --resume")
-        s = json.loads(f.attrs["json"])
-        hist = f["pressure_history"][...]
-        return LSState(positions=f["positions"][...], velocities=f["velocities"][...],
-                       diameters=f["diameters"][...], box=f["box"][...], sigma=float(s["sigma"]),
+                             f"(format={fmt!r}, format_version={version!r}); start afresh (--force)")
+        try:
+            s = json.loads(f.attrs["json"])
+            hist = f["pressure_history"][...]
+            arrays = {k: f[k][...] for k in ("positions", "velocities", "diameters", "box")}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"checkpoint {path}: incomplete or damaged ({type(exc).__name__}: {exc}); "
+                             "start afresh (--force)") from None
+        return LSState(positions=arrays["positions"], velocities=arrays["velocities"],
+                       diameters=arrays["diameters"], box=arrays["box"], sigma=float(s["sigma"]),
                        time=float(s["time"]), collisions=int(s["collisions"]),
                        pressure_history=[list(r) for r in hist], params=dict(s["params"]),
                        wall_time_s=float(s["wall_time_s"]), stop_reason=s["stop_reason"],

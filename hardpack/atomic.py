@@ -14,6 +14,49 @@ import tempfile
 from pathlib import Path
 
 
+def check_writable(path, what: str = "output") -> Path:
+    """Check, before any work, that :func:`atomic_path` will be able to write ``path``.
+
+    The destination must not be a folder, its folder must exist and be a
+    folder, and a file can be created in it (tried: a probe file is created
+    and removed, which also holds for root, whom permission bits do not stop,
+    and for read-only file systems).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The destination file.
+    what : str
+        The option or field named in the message (e.g. ``"--output"``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    IsADirectoryError, NotADirectoryError, FileNotFoundError, PermissionError
+        With a message naming ``what``, the path and the fix.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise IsADirectoryError(f"{what}: {str(path)!r} is a folder; give a file path (e.g. inside it)")
+    if folder.exists() and not folder.is_dir():
+        raise NotADirectoryError(f"{what}: {str(path)!r} cannot be written: {str(folder)!r} is a file, "
+                                 "not a folder; choose another path")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{what}: folder {str(folder)!r} of {str(path)!r} does not exist; create it first")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise PermissionError(f"{what}: cannot write {str(path)!r}: folder {str(folder)!r} is not writable "
+                              f"({exc.strerror}); choose a writable folder") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
 @contextlib.contextmanager
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path beside ``path``; rename it to ``path`` on success.

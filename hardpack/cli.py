@@ -158,7 +158,12 @@ def register_info(sub) -> None:
 def _cmd_export(args) -> int:
     from .io import read, write
 
+    from .atomic import check_writable
+    from .neighbors import check_overlaps
+
     packing = read(args.input)
+    check_overlaps(packing.positions, packing.radii, packing.box, what=str(args.input))
+    check_writable(args.output, "--output")
     kwargs = {}
     if args.output.lower().endswith(".data"):
         kwargs["density"] = args.density

@@ -120,7 +120,17 @@ def check_format(f: h5py.File, path) -> int:
     if fmt != FORMAT:
         raise FormatError(f"{path}: not a coordinon packing file (root attribute format={fmt!r}, "
                           f"expected {FORMAT!r}); convert it with hardpack.Packing and Packing.write")
-    version = int(f.attrs.get("format_version", -1))
+    raw = f.attrs.get("format_version")
+    if raw is None:
+        raise FormatError(f"{path}: root attribute format_version is missing; the file is incomplete "
+                          f"(a coordinon packing has format_version={FORMAT_VERSION})")
+    if isinstance(raw, np.ndarray) and raw.shape == ():
+        raw = raw[()]
+    if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, np.integer)):
+        raise FormatError(f"{path}: root attribute format_version={raw!r} is not an integer "
+                          f"(this coordinon reads format_version={FORMAT_VERSION}); the file is damaged or "
+                          "was not written by coordinon")
+    version = int(raw)
     if version != FORMAT_VERSION:
         raise FormatError(f"{path}: packing format_version {version} is not supported by this coordinon "
                           f"({__version__}), which reads version {FORMAT_VERSION}; upgrade coordinon or re-export the file")
@@ -171,8 +181,22 @@ def read(path) -> Packing:
         if "provenance" in f:
             prov = f["provenance"]
             text = prov.attrs.get("json", "{}")
-            info = json.loads(text.decode() if isinstance(text, bytes) else text)
+            try:
+                info = json.loads(text.decode() if isinstance(text, bytes) else text)
+            except (TypeError, ValueError) as exc:      # JSONDecodeError, UnicodeDecodeError, not a string
+                raise FormatError(f"{path}: /provenance attribute json is not valid JSON ({exc}); the provenance "
+                                  "is damaged: rewrite it (hardpack.Packing.info, then Packing.write) or "
+                                  "regenerate the file") from None
+            if not isinstance(info, dict):
+                raise FormatError(f"{path}: /provenance attribute json holds a {type(info).__name__}, expected "
+                                  "a JSON object; rewrite the provenance or regenerate the file")
             for k in prov:
                 info[k] = prov[k][...]
-    return Packing(positions, radii, box, velocities=velocities, info=info, particle_data=extra,
-                   contacts=contacts, contacts_attrs=contacts_attrs)
+    if positions.ndim != 2 or positions.shape[0] == 0:
+        raise FormatError(f"{path}: /particles/position holds no spheres (shape {positions.shape}); "
+                          "a packing needs N ≥ 1 spheres")
+    try:
+        return Packing(positions, radii, box, velocities=velocities, info=info, particle_data=extra,
+                       contacts=contacts, contacts_attrs=contacts_attrs)
+    except (ValueError, TypeError) as exc:
+        raise type(exc)(f"{path}: {exc}") from None

@@ -69,6 +69,17 @@ MAX_N = (1 << 26) - 1      # packed neighbour entries: index << 5 | image code i
 SKIN = 0.25                # shell radius − sphere radius, in mean diameters
 WINDOW_GROWTH = 0.01       # largest relative growth of σ in one window
 OVERLAP_TOL = 1e-10        # input overlaps below this (relative to the pair's contact distance) are round-off
+#: Largest accepted growth rate γ (also for ``final_growth_rate``).  Above γ ≈ 10 a sphere moves
+#: less than 1e-3 of a diameter while σ grows by 1 %: the compression is athermal and φ_J no
+#: longer depends on γ (measured at N = 50: φ = 0.631, 0.625, 0.626 at γ = 10, 1e3, 1e10), so
+#: faster rates buy nothing; far above (γ² overflows float64 near 1e154) the event times
+#: become 0 or NaN and the event loop cannot advance.
+MAX_GROWTH_RATE = 100.0
+#: Events (collisions, shell escapes, stale predictions) per window allowed per collision of the
+#: window's budget, plus per sphere: a window stays bounded even if the collisions stop counting.
+#: Normal windows use ≤ 2.1 events per collision (measured: N = 50–1000, γ = 0.002–100).
+EVENTS_PER_COLLISION = 16
+EVENTS_PER_SPHERE = 1000
 
 
 # ---------------------------------------------------------------- validation
@@ -83,6 +94,23 @@ def _check_finite_positive(name, value, allow_zero=False, allow_none=True):
         raise TypeError(f"{name}: expected a number, got {value!r}") from None
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         raise ValueError(f"{name}: must be a finite number {'≥' if allow_zero else '>'} 0, got {value!r}")
+    return v
+
+
+def _check_growth_rate(name, value, allow_zero=True, allow_none=False):
+    """A growth rate: a finite number in [0, MAX_GROWTH_RATE] (``name`` in the message)."""
+    if value is None:
+        return _check_finite_positive(name, value, allow_none=allow_none)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a number, got {value!r}") from None
+    if not (0.0 <= v <= MAX_GROWTH_RATE) or (v == 0.0 and not allow_zero):   # NaN fails the first test
+        lo = "[0" if allow_zero else "(0"
+        raise ValueError(f"{name}: {value!r} is outside the allowed range {lo}, {MAX_GROWTH_RATE:g}] (per "
+                         "reduced time unit); above ~10 the compression is athermal and the packing no longer "
+                         "depends on the rate, and far above it the event times overflow; give a rate ≤ "
+                         f"{MAX_GROWTH_RATE:g} (default {DEFAULT_GROWTH_RATE})")
     return v
 
 
@@ -353,8 +381,8 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
     state : LSState
         Modified in place.
     growth_rate : float
-        γ = d ln σ / dt ≥ 0 (per reduced time unit σ sqrt(m/kT)).  0 runs
-        plain hard-sphere NVE dynamics (then give a budget).
+        γ = d ln σ / dt in [0, :data:`MAX_GROWTH_RATE`] (per reduced time unit
+        σ sqrt(m/kT)).  0 runs plain hard-sphere NVE dynamics (then give a budget).
     stop_pressure : float
         Stop when the reduced pressure PV/(NkT) of a window reaches this.
     target_phi : float, optional
@@ -393,13 +421,23 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
     -------
     str
         A key of :data:`STOP_REASONS`.
-    """
-    from ._ls_kernel import OK_COLLISIONS, OK_TIME, OVERFLOW, SELF_CONTACT, run_window
 
-    gamma = _check_finite_positive("growth_rate", growth_rate, allow_zero=True, allow_none=False)
+    Raises
+    ------
+    ValueError, TypeError
+        Before any work, for a parameter out of range (naming it).
+    KeyboardInterrupt
+        On SIGINT/SIGTERM, after the window in progress (the state is checkpointed first).
+    RuntimeError
+        If a window spends its whole event budget without a collision or any advance of time
+        (the event arithmetic broke down; not seen with validated parameters).
+    """
+    from ._ls_kernel import EVENT_LIMIT, OK_TIME, OVERFLOW, SELF_CONTACT, run_window
+
+    gamma = _check_growth_rate("growth_rate", growth_rate)
     stop_p = _check_finite_positive("stop_pressure", stop_pressure, allow_none=False)
-    gamma_final = gamma if final_growth_rate is None else _check_finite_positive("final_growth_rate",
-                                                                                 final_growth_rate)
+    gamma_final = gamma if final_growth_rate is None else _check_growth_rate("final_growth_rate",
+                                                                             final_growth_rate, allow_zero=False)
     _check_finite_positive("final_pressure", final_pressure, allow_none=False)
     if target_phi is not None:
         tp = _check_finite_positive("target_phi", target_phi)
@@ -480,6 +518,8 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
             if duration is not None:
                 t_end = min(t_end, duration - (state.time - sim_time0))
             budget = budget_w if max_collisions is None else min(budget_w, int(max_collisions) - state.collisions)
+            # every window's work is bounded (signals are handled between windows), whatever counts
+            max_events = EVENTS_PER_COLLISION * min(budget, wcoll) + EVENTS_PER_SPHERE * n
             sig_end = sig0 + (g_abs * t_end if math.isfinite(t_end) else 0.0)
             rs_max = 0.5 * amax * sig_end + SKIN
             use_cells, nc, clen, nimg = _grid(state.box, 2.0 * rs_max * (1 + 1e-9), n)
@@ -490,7 +530,7 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
                 v = state.velocities[order]
                 status, t_fin, ncoll, nesc, nstale, virial = run_window(
                     x, v, state.diameters[order], state.box, sig0, g_abs, t_end, budget, SKIN,
-                    state.neighbour_capacity, use_cells, nc, clen, nimg)
+                    state.neighbour_capacity, use_cells, nc, clen, nimg, max_events)
                 if status != OVERFLOW:
                     break
                 state.neighbour_capacity *= 2
@@ -499,6 +539,15 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
             if status == SELF_CONTACT:
                 reason = "self_contact"
                 break
+            if status == EVENT_LIMIT and ncoll == 0 and not t_fin > 0:
+                if checkpoint is not None:
+                    save_state(state, checkpoint)
+                raise RuntimeError(
+                    f"LS event loop stalled: {max_events} events at t = {t_fin!r} without a collision or any "
+                    f"advance of time (growth rate {gamma_final if jam_mode else gamma:g}, φ = {state.phi:.6f}, "
+                    f"p = {state.reduced_pressure:.4g}); the arithmetic of the event times broke down. "
+                    "Please report it with the command line"
+                    + (f"; the last state is in {checkpoint}." if checkpoint is not None else "."))
             kT1 = _kT(v)
             kT = 0.5 * (kT0 + kT1)
             p = 1.0 + virial / (3.0 * n * kT * t_fin) if t_fin > 0 else math.inf
@@ -582,8 +631,8 @@ def generate(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0
     n, radii, positions, box, polydispersity, size_ratio, seed, phi_init
         The start; see :func:`init`.
     growth_rate : float
-        γ = d ln σ/dt in reduced time units (σ sqrt(m/kT)); default
-        :data:`DEFAULT_GROWTH_RATE`.  Smaller is slower and denser.
+        γ = d ln σ/dt in reduced time units (σ sqrt(m/kT)), in [0, :data:`MAX_GROWTH_RATE`];
+        default :data:`DEFAULT_GROWTH_RATE`.  Smaller is slower and denser.
     stop_pressure : float
         Reduced pressure PV/(NkT) at which the packing counts as jammed (default 1e12).
     target_phi : float, optional
@@ -609,8 +658,10 @@ def generate(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0
         (generator, seed, growth_rate, stop_pressure, target_phi, phi_init, polydispersity,
         collisions, wall_time_s, reduced_pressure, stop_reason, max_overlap, pressure_history).
     """
-    gamma = _check_finite_positive("growth_rate", growth_rate, allow_zero=True, allow_none=False)
+    gamma = _check_growth_rate("growth_rate", growth_rate)
+    _check_growth_rate("final_growth_rate", final_growth_rate, allow_zero=False, allow_none=True)
     stop_p = _check_finite_positive("stop_pressure", stop_pressure, allow_none=False)
+    _check_finite_positive("final_pressure", final_pressure, allow_none=False)
     if stop_p <= 1.0:
         raise ValueError(f"stop_pressure: the reduced pressure of any hard-sphere system exceeds 1; got {stop_pressure!r}")
     if target_phi is not None:

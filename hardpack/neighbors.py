@@ -92,3 +92,69 @@ def naive_near_pairs(positions, radii, box, max_gap, relative=True):
                 out_j.append(b)
                 out_g.append(g)
     return np.array(out_i, np.int64), np.array(out_j, np.int64), np.array(out_g)
+
+
+#: Deepest overlap accepted in an input packing, as a fraction of the smaller diameter of the pair.
+#: LS packings overlap by ≤ ~1e-15 of a diameter (round-off; measured on data_small/), relaxed
+#: Hertz packings by what their pressure presses in (1.3–2.3e-4 in docs/paper-sweep, glass at
+#: 10 kPa; the relax tests start from 5 %); 10 % is far beyond any elastic contact (Hertz needs the
+#: contact radius √(Rδ) ≪ R) and refuses damaged or wrongly scaled files (e.g. radii in the wrong unit).
+MAX_INPUT_OVERLAP = 0.10
+
+
+def check_overlaps(positions, radii, box, max_overlap: float = MAX_INPUT_OVERLAP, what: str = "packing") -> float:
+    """Refuse a packing whose spheres overlap deeper than ``max_overlap`` of the smaller diameter.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 3)
+        Centres, wrapped into ``[0, L)``.
+    radii : ndarray, shape (N,)
+    box : ndarray, shape (3,)
+    max_overlap : float
+        Largest accepted overlap ``δ_ij = R_i + R_j − r_ij`` divided by ``2 min(R_i, R_j)``
+        (default :data:`MAX_INPUT_OVERLAP`).
+    what : str
+        Named in the message (a file name, ``"input packing"``, ...).
+
+    Returns
+    -------
+    float
+        The deepest relative overlap found (0 if none), over all pairs and periodic
+        images, including a sphere with its own image (a box length below its diameter).
+
+    Raises
+    ------
+    ValueError
+        Naming the deepest pair, its overlap, the number of such pairs and the tolerance.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
+    box = np.asarray(box, dtype=np.float64)
+    n = positions.shape[0]
+    if n == 0:
+        return 0.0
+    worst, pair = 0.0, None
+    own = (2.0 * radii - box.min()) / (2.0 * radii)
+    if own.max() > 0.0:
+        k = int(np.argmax(own))
+        worst, pair = float(own[k]), (k, k)
+    try:
+        i, j, gap, _ = near_pairs(positions, radii, box, 0.0, relative=False)
+    except ValueError:   # a box narrower than two diameters: every pair by brute force (small N)
+        i, j, gap = naive_near_pairs(positions, radii, box, 0.0, relative=False)
+    count = int(np.sum(own > max_overlap))
+    if gap.size:
+        rel = -gap / (2.0 * np.minimum(radii[i], radii[j]))
+        count += int(np.sum(rel > max_overlap))
+        k = int(np.argmax(rel))
+        if rel[k] > worst:
+            worst, pair = float(rel[k]), (int(i[k]), int(j[k]))
+    if worst > max_overlap:
+        a, b = pair
+        whom = f"sphere {a} overlaps its own periodic image" if a == b else f"spheres {a} and {b} overlap"
+        raise ValueError(f"{what}: {whom} by {worst:.3g} of the smaller diameter ({count} pair(s) beyond the "
+                         f"tolerance {max_overlap:g}); hard-sphere input must not overlap and relaxed packings "
+                         "overlap by ~1e-4, so the positions, radii or box are wrong (e.g. radii in another "
+                         "length unit): fix the file")
+    return worst

@@ -53,3 +53,35 @@ def test_python_m_hardpack_is_the_same_command(tmp_path):
     out = subprocess.run([sys.executable, "-m", "hardpack", "info", str(src)], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "phi" in out.stdout and "256" in out.stdout
+
+
+def test_info_into_a_closed_pipe_exits_quietly(tmp_path):
+    """`coordinon info ... | head -1`: the reader closes the pipe; no BrokenPipeError traceback."""
+    src = tmp_path / "fcc.h5"
+    _fcc().write(src)
+    p = subprocess.Popen([sys.executable, "-m", "hardpack", "info", *[str(src)] * 100],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.readline()
+    p.stdout.close()                                     # what `head -1` does after its line
+    err = p.stderr.read().decode()
+    p.wait(timeout=120)
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+    assert p.returncode == 141                           # 128 + SIGPIPE, as for cat or grep
+
+
+def test_export_refuses_overlapping_input_and_unwritable_output(tmp_path, capsys):
+    pk = _fcc()
+    pos = pk.positions.copy()
+    pos[1] = pos[0] + [0.3, 0.0, 0.0]                    # centres 0.3 apart, diameters 1: 70 % overlap
+    src = tmp_path / "over.h5"
+    Packing(pos, pk.radii, pk.box).write(src)
+    assert main(["export", str(src), "-o", str(tmp_path / "over.data")]) == 2
+    err = capsys.readouterr().err
+    assert str(src) in err and "spheres 0 and 1 overlap by 0.7 of the smaller diameter" in err
+    assert not (tmp_path / "over.data").exists()
+    good = tmp_path / "fcc.h5"
+    pk.write(good)
+    (tmp_path / "dir.data").mkdir()
+    assert main(["export", str(good), "-o", str(tmp_path / "dir.data")]) == 2
+    err = capsys.readouterr().err
+    assert "--output" in err and "is a folder" in err and "Traceback" not in err

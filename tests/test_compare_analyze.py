@@ -73,7 +73,8 @@ def test_bad_input_and_small_systems(rng):
     with pytest.warns(NoContactsWarning, match="no two spheres are within the g_z range"):
         row = analyze(few, progress=False)
     assert row["N"] == 3 and row["vvor_mean"] == pytest.approx(125 / 3)
-    tight = Packing(rng.uniform(0, 2, (4, 3)), 0.3, 2.0)
+    # 4 spheres of diameter 0.6 in a box of 2, none overlapping (overlapping input is refused)
+    tight = Packing([[0.2, 0.2, 0.2], [0.8, 0.2, 0.2], [0.2, 1.2, 1.2], [1.2, 1.2, 0.7]], 0.3, 2.0)
     with pytest.raises(ValueError, match="dr_max"):
         analyze(tight, progress=False)
     row = analyze(tight, progress=False, dr_max=0.3)
@@ -151,3 +152,28 @@ def test_no_contacts_warns_with_smallest_gap(tmp_path, capsys):
     assert main(["analyze", str(path), "--quiet", "--directions", "50"]) == 0
     err = capsys.readouterr().err
     assert err.startswith("coordinon analyze: warning: shrunk.h5: every sphere is a rattler")
+
+
+def test_overlapping_spheres_are_refused_naming_the_pair(tmp_path):
+    p = fcc(4)
+    pos = p.positions.copy()
+    d = 2 * p.radii[0]
+    pos[1] = pos[0] + [0.3 * d, 0.0, 0.0]               # 70 % of a diameter inside sphere 0
+    path = tmp_path / "over.h5"
+    Packing(pos, p.radii, p.box).write(path)
+    with pytest.raises(ValueError, match=r"over\.h5: spheres 0 and 1 overlap by 0\.7 of the smaller diameter"):
+        analyze(path, progress=False)
+    # relaxed-packing overlaps (here 1 % of a diameter, every contact) are accepted
+    soft = Packing(p.positions, p.radii * 1.01, p.box)
+    assert analyze(soft, progress=False)["Z_gz0"] == pytest.approx(12)
+
+
+def test_nan_contact_force_is_an_error_naming_the_contact():
+    p = fcc(4)
+    i, j, gap, rij = near_pairs(p.positions, p.radii, p.box, 1e-9)
+    fn = rij / np.linalg.norm(rij, axis=1)[:, None]
+    fn[17] = np.nan                                        # before: dropped silently (NaN > tol is False)
+    q = Packing(p.positions, p.radii, p.box, contacts={"i": i, "j": j, "fn": fn})
+    with pytest.raises(ValueError, match=rf"contact 17 \(particles {i[17]} and {j[17]}\) has a non-finite "
+                                         r"normal force .*1 such contact"):
+        analyze(q, progress=False)

@@ -86,3 +86,22 @@ def test_headless_render_prints_nothing_on_stderr(tmp_path):
     assert res.returncode == 0, res.stderr
     assert res.stderr == ""
     assert res.stdout.strip() == f"wrote {out}" and out.stat().st_size > 0
+
+
+def test_image_format_follows_the_suffix(tmp_path):
+    """.jpg/.jpeg are JPEG (they were PNG bytes under a .jpg name); other suffixes are refused before rendering."""
+    import matplotlib.image
+
+    for name in ("a.jpg", "b.JPEG"):
+        img = rmod.render(fcc(4), tmp_path / name, window_size=(120, 100), color="radius")
+        data = (tmp_path / name).read_bytes()
+        assert data[:3] == b"\xff\xd8\xff"                       # the JPEG start-of-image marker
+        back = matplotlib.image.imread(tmp_path / name)
+        assert back.shape[:2] == (100, 120)
+        assert np.abs(back.astype(float) - img).mean() < 10       # lossy, but the same picture
+    png = tmp_path / "c.png"
+    rmod.render(fcc(4), png, window_size=(120, 100))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match=r"'.gif'.*PNG \(.png\) or JPEG \(.jpg, .jpeg\)"):
+        rmod.render("/nonexistent.h5", tmp_path / "d.gif")       # refused before the file is even read
+    assert not list(tmp_path.glob("d.gif*"))

@@ -22,7 +22,7 @@ def test_report(tmp_path, rng):
 
     p1 = fcc_perturbed(rng)
     p1.info["protocol"] = "rlp"
-    p2 = fcc_perturbed(rng, amp=0.02)
+    p2 = fcc_perturbed(rng, amp=0.015)     # 0.02 gave one pair overlapping by 10.7 % (refused, > 10 %)
     i, j, gap, rij = near_pairs(p2.positions, p2.radii, p2.box, 0.05)
     p2.set_contacts({"i": i, "j": j, "fn": rij})
     p2.info.update(mu=0.5, protocol="rcp")

@@ -69,6 +69,52 @@ def test_other_format_and_version_rejected(tmp_path, rng):
         hardpack.read(text)
 
 
+@pytest.mark.parametrize("value", ["one", "1", 1.5, True])
+def test_non_integer_format_version_names_file_and_attribute(tmp_path, rng, value):
+    path = tmp_path / "p.h5"
+    _packing(rng).write(path)
+    with h5py.File(path, "a") as f:
+        f.attrs["format_version"] = value
+    with pytest.raises(FormatError, match=rf"{path}: root attribute format_version=.* is not an integer"):
+        hardpack.read(path)
+    with h5py.File(path, "a") as f:
+        del f.attrs["format_version"]
+    with pytest.raises(FormatError, match=rf"{path}: root attribute format_version is missing"):
+        hardpack.read(path)
+
+
+@pytest.mark.parametrize("text", ["{bad json", "[1, 2]", b"\xff\xfe"])
+def test_damaged_provenance_json_names_file_and_field(tmp_path, rng, text):
+    path = tmp_path / "p.h5"
+    _packing(rng).write(path)
+    with h5py.File(path, "a") as f:
+        f["provenance"].attrs["json"] = np.void(text) if isinstance(text, bytes) else text
+    with pytest.raises(FormatError, match=rf"{path}: /provenance attribute json"):
+        hardpack.read(path)
+
+
+def test_a_file_without_spheres_is_refused(tmp_path, rng):
+    path = tmp_path / "p.h5"
+    _packing(rng).write(path)
+    with h5py.File(path, "a") as f:
+        parts = f["particles"]
+        for key in list(parts):
+            del parts[key]
+        parts.create_dataset("position", data=np.zeros((0, 3)))
+        parts.create_dataset("radius", data=np.zeros(0))
+    with pytest.raises(FormatError, match=rf"{path}: /particles/position holds no spheres"):
+        hardpack.read(path)
+
+
+def test_invalid_particle_data_names_the_file(tmp_path, rng):
+    path = tmp_path / "p.h5"
+    _packing(rng).write(path)
+    with h5py.File(path, "a") as f:
+        f["particles/radius"][3] = np.nan
+    with pytest.raises(ValueError, match=rf"{path}: radii: particle 3"):
+        hardpack.read(path)
+
+
 def test_failed_write_keeps_the_previous_file(tmp_path, rng):
     path = tmp_path / "p.h5"
     p = _packing(rng)

@@ -62,6 +62,10 @@ def no_work(monkeypatch):
     (dict(n=100, stop_pressure=0.5), "stop_pressure"),
     (dict(n=100, growth_rate=-1.0), "growth_rate"),
     (dict(n=100, growth_rate=float("nan")), "growth_rate"),
+    (dict(n=100, growth_rate=1e200), r"growth_rate: 1e\+200 is outside the allowed range \[0, 100\]"),
+    (dict(n=100, growth_rate=1e300), "growth_rate"),
+    (dict(n=100, final_growth_rate=1e200), r"final_growth_rate: .*\(0, 100\]"),
+    (dict(n=100, final_pressure=float("nan")), "final_pressure"),
     (dict(n=100, phi_init=0.5), "phi_init"),
     (dict(n=100, polydispersity=1.5), "polydispersity"),
 ])

@@ -33,7 +33,8 @@ def test_first_event_is_the_earliest_pair_collision(n, gamma, size_ratio):
     cap = _capacity(st, st.diameters.max() + 2 * SKIN) * 4
     x, v = st.positions.copy(), st.velocities.copy()
     status, t, ncoll, nesc, nstale, vir = run_window(x, v, st.diameters, st.box, st.sigma, gamma,
-                                                     0.1 / max(gamma, 1e-9), 1, SKIN, cap, use, nc, clen, nimg)
+                                                     0.1 / max(gamma, 1e-9), 1, SKIN, cap, use, nc, clen, nimg,
+                                                     1 << 40)
     assert status == OK_COLLISIONS and ncoll == 1
     assert t == pytest.approx(ref, rel=1e-9)
 
@@ -45,7 +46,25 @@ def test_small_box_image_scan_agrees_with_cells():
     assert not use
     x, v = st.positions.copy(), st.velocities.copy()
     status, t, ncoll, *_ = run_window(x, v, st.diameters, st.box, st.sigma, 0.0, math.inf, 2000, SKIN,
-                                      64, use, nc, clen, nimg)
+                                      64, use, nc, clen, nimg, 1 << 40)
     assert ncoll == 2000
     from hardpack.generator import max_overlap
     assert max_overlap(x, 0.5 * st.diameters, st.box) < 1e-12
+
+
+def test_window_work_is_bounded_by_the_event_budget():
+    """A growth rate whose square overflows (γ = 1e200) makes every event time 0 or NaN: no
+    collision ever counts, and before the event budget the kernel looped forever (signals
+    unanswered).  With ``max_events`` it returns EVENT_LIMIT after that many events."""
+    from hardpack._ls_kernel import EVENT_LIMIT
+
+    st = init(50, seed=1)
+    gamma = 1e200
+    rs_max = 0.5 * st.diameters.max() * st.sigma * 1.01 + SKIN
+    use, nc, clen, nimg = _grid(st.box, 2 * rs_max, st.n)
+    cap = _capacity(st, st.diameters.max() + 2 * SKIN)
+    x, v = st.positions.copy(), st.velocities.copy()
+    status, t, ncoll, nesc, nstale, _ = run_window(x, v, st.diameters, st.box, st.sigma, gamma, 0.01 / gamma,
+                                                   20000, SKIN, cap, use, nc, clen, nimg, 2000)
+    assert status == EVENT_LIMIT
+    assert ncoll + nesc + nstale <= 2000 and ncoll < 20000

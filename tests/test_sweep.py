@@ -363,17 +363,16 @@ def test_generator_packing_is_copied_as_the_ls_run(tmp_path, client):
         sweep(packing_config(tmp_path / "s.toml", shipped), out, client, resume=True)
 
 
-def test_generator_packing_of_another_n_fails_the_ls_run(tmp_path, client):
+def test_generator_packing_of_another_n_is_refused_before_any_run(tmp_path):
+    """A [generator] packing of the wrong N stops the sweep when the file is loaded (it used to fail the
+    LS run and its RCP runs after the other runs had been computed)."""
+    from compare.sweepfile import SweepFileError
+
     shipped = tmp_path / "ls_n5.h5"
     hardpack.Packing(np.random.default_rng(1).random((5, 3)) * BOX, 0.2, BOX).write(shipped)
-    res = sweep(packing_config(tmp_path / "s.toml", shipped), tmp_path / "out", client)
-    byid = {r["id"]: r for r in res.rows}
-    assert res.exit_status == 1 and byid["ls_n20_s1"]["status"] == "failed"
-    assert re.search(r"^ValueError: \[generator\] packing: the file .*ls_n5\.h5' has N=5 particles but the "
-                     r"sweep asks for N=20", byid["ls_n20_s1"]["error"])
-    assert not (tmp_path / "out" / byid["ls_n20_s1"]["path"]).exists()
-    assert all(byid[f"rcp_n20_s1_mu{m}"]["error"].startswith("dependency ls_n20_s1 failed") for m in ("0", "inf"))
-    assert byid["rlp_n20_s1_mu0"]["status"] == "done"
+    with pytest.raises(SweepFileError, match=r"\[generator\] packing: .*ls_n5\.h5' holds N = 5 spheres but the "
+                                             r"sweep has n = 20"):
+        packing_config(tmp_path / "s.toml", shipped)
 
 
 def test_smoke_sweep_real_pipeline(tmp_path):
@@ -416,3 +415,20 @@ def test_existing_scheduler_by_address(tmp_path, client):
     assert res.exit_status == 0 and len(res.done) == 14
     pids = set(client.run(os.getpid).values())
     assert {int(r["worker"].rsplit(":", 1)[1]) for r in res.rows} <= pids  # ran on that cluster's workers
+
+
+def test_interrupted_sweep_says_how_to_continue(tmp_path, capsys, monkeypatch):
+    """Ctrl-C or SIGTERM during a sweep: exit 130 and the exact command that resumes it."""
+    import compare.sweep
+    from hardpack.cli import main
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt("signal 15")
+    monkeypatch.setattr(compare.sweep, "run_sweep", interrupted)
+    path = tmp_path / "s.toml"
+    path.write_text(SWEEP.format(relax="", generator="", retries=0))
+    out = tmp_path / "out dir"
+    assert main(["sweep", str(path), "-o", str(out), "-q"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and str(out) in err
+    assert f"continue with: coordinon sweep {path} -o '{out}' --resume" in err

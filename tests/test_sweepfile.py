@@ -193,9 +193,12 @@ def test_keys_follow_settings(tmp_path):
 
 
 def test_generator_packing_is_parsed_relative_to_the_sweep_file(tmp_path):
+    import hardpack
+
     (tmp_path / "data").mkdir()
     packing = tmp_path / "data" / "ls.h5"
-    packing.write_bytes(b"stand-in: the file is read by the run, not by the parser")
+    shipped = hardpack.read(ROOT / "data_small" / "ls_n300_s1.h5")
+    shipped.write(packing)                  # read by the parser (N, NaN, overlaps) and copied by the run
     path = tmp_path / "sweeps" / "s.toml"
     path.parent.mkdir()
     one = minimal("[generator]\npacking = '../data/ls.h5'").replace("n = [100, 200]", "n = [300]") \
@@ -209,7 +212,8 @@ def test_generator_packing_is_parsed_relative_to_the_sweep_file(tmp_path):
     assert ls.kind == "ls" and ls.source == str(packing.resolve()) and ls.options == {}
     assert runs["rcp_n300_s1_mu0.1"].depends == ("ls_n300_s1",)
     # the key follows the file's content (for the LS run and the RCP runs on it), not the RLP runs
-    packing.write_bytes(b"another packing")
+    shipped.info["edited"] = True
+    shipped.write(packing)                  # another file of the same N
     changed = {r.id: r for r in expand_runs(load_sweep(path))}
     assert changed["ls_n300_s1"].key != ls.key
     assert changed["rcp_n300_s1_mu0"].key != runs["rcp_n300_s1_mu0"].key
@@ -258,3 +262,69 @@ def test_shipped_sweep_files_parse(name):
         assert cfg.packing is None and cfg.generator
         assert cfg.n == (2000,)
         assert cfg.mu[:-1] == (0.0, 1e-3, 1e-2, 0.1, 0.3, 1.0, 10.0) and math.isinf(cfg.mu[-1])
+
+
+def test_relax_options_checked_against_relax_driver_run(tmp_path):
+    """relax.run takes **kwargs; the keys are checked against relax.driver.run at load time, not on
+    every worker (a TypeError per run before)."""
+    import inspect
+
+    import relax.driver
+
+    rcp, rlp = ROOT / "scenes" / "rcp-line.toml", ROOT / "scenes" / "rlp-line.toml"
+    text = minimal(f"[relax]\nrcp_scene = '{rcp}'\nrlp_scene = '{rlp}'\noptions = {{max_stepz = 10}}",
+                   runner="compare.sweep:pipeline_runner")
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    line = text.splitlines().index("options = {max_stepz = 10}") + 1
+    with pytest.raises(SweepFileError) as info:
+        load_sweep(path)
+    msg = str(info.value)
+    assert f"s.toml, line {line}: [relax] options" in msg
+    assert "'options.max_stepz' is not an argument of relax.driver.run" in msg and "'max_steps'" in msg
+    allowed = set(inspect.signature(relax.driver.run).parameters) - {"scene", "packing", "mu", "progress"}
+    assert all(repr(k) in msg for k in allowed)
+    path.write_text(text.replace("max_stepz", "mu"))            # set by the sweep per run
+    with pytest.raises(SweepFileError, match="the sweep sets it per run"):
+        load_sweep(path)
+    path.write_text(text.replace("max_stepz", "max_steps"))
+    assert load_sweep(path).relax_options == {"max_steps": 10}
+
+
+def test_generator_packing_is_read_at_load_time(tmp_path):
+    """A truncated, NaN, overlapping or wrong-N [generator] packing stops the sweep when it is loaded."""
+    import h5py
+    import numpy as np
+
+    import hardpack
+
+    shipped = ROOT / "data_small" / "ls_n300_s1.h5"
+    single = minimal().replace("n = [100, 200]", "n = [300]").replace("seeds = [1, 2]", "seeds = [1]")
+    path = tmp_path / "s.toml"
+    path.write_text(single + "[generator]\npacking = 'ls.h5'\n")
+    line = path.read_text().splitlines().index("packing = 'ls.h5'") + 1
+    target = tmp_path / "ls.h5"
+
+    def refused(*patterns):
+        with pytest.raises(SweepFileError) as info:
+            load_sweep(path)
+        msg = str(info.value)
+        for p in (rf"s\.toml, line {line}: \[generator\] packing", re.escape(str(target)), *patterns):
+            assert re.search(p, msg), f"{p!r} not in {msg!r}"
+
+    data = shipped.read_bytes()
+    target.write_bytes(data[: len(data) // 2])                  # truncated
+    refused("cannot be used", "not an HDF5 file")
+    target.write_bytes(data)
+    with h5py.File(target, "a") as f:
+        f["particles/position"][5, 1] = np.nan                  # NaN coordinate
+    refused("cannot be used", "particle 5 has a non-finite coordinate")
+    p = hardpack.read(shipped)
+    hardpack.Packing(p.positions[:200], p.radii[:200], p.box).write(target)   # wrong N
+    refused("holds N = 200 spheres but the sweep has n = 300")
+    pos = p.positions.copy()
+    pos[1] = pos[0] + [0.3, 0.0, 0.0]                           # 70 % overlap
+    hardpack.Packing(pos, p.radii, p.box).write(target)
+    refused("spheres 0 and 1 overlap by 0.7")
+    p.write(target)
+    assert load_sweep(path).packing == target.resolve()
