@@ -1,7 +1,11 @@
 """``coordinon relax`` and ``python -m relax`` (kept light: numba loads only when a command runs).
 
 Exit status: 0 converged; 3 finished without reaching static equilibrium (the
-output file is still written, with ``info["converged"] = False``); 2 bad input.
+output file is still written, with ``info["converged"] = False``); 2 bad input
+(scene, packing, unwritable output, missing or foreign checkpoint) or a run
+stopped because it left physics; 130 interrupted by SIGINT (Ctrl-C), 143 by
+SIGTERM (``kill``, ``timeout``, SLURM): in both cases the checkpoint holds the
+state of the last chunk boundary and ``--resume`` continues bit for bit.
 
 Output names: ``-o`` for one μ; otherwise ``<outdir>/<scene name>_mu<μ>.h5``
 with μ written by Python's ``format(mu, "g")`` (``rcp-line_mu0.001.h5``).
@@ -11,7 +15,9 @@ The checkpoint of an output ``X.h5`` is ``X.h5.ckpt.npz``.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
 
@@ -57,7 +63,9 @@ def run_command(args) -> int:
     from hardpack import read
     from hardpack.builtin import resolve
 
-    from .driver import run
+    from hardpack.atomic import check_writable
+
+    from .driver import RunInterrupted, run
     from .scene import Scene
 
     scene = Scene.from_toml(args.scene)
@@ -68,15 +76,36 @@ def run_command(args) -> int:
         raise ValueError("--checkpoint takes one μ; a series uses <output>.ckpt.npz per μ")
     if not Path(args.outdir).is_dir():
         raise FileNotFoundError(f"--outdir {args.outdir!r} does not exist; create it first")
-    packing = read(resolve("packing", args.input)) if args.input is not None else None
-    status = 0
+    # every output and checkpoint path is checked before any work
+    jobs = []
     for mu in mus:
         out = Path(args.output) if args.output is not None else output_name(scene, mu, args.outdir)
-        if not out.parent.is_dir() and str(out.parent):
-            raise FileNotFoundError(f"output folder {str(out.parent)!r} does not exist; create it first")
         ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt.npz")
-        result = run(scene, packing.copy() if packing is not None else None, mu=mu, checkpoint=ckpt,
-                     resume=args.resume and ckpt.is_file(), progress=not args.quiet, max_steps=args.max_steps)
+        check_writable(out, "--output" if args.output is not None else "output")
+        check_writable(ckpt, "--checkpoint" if args.checkpoint else "checkpoint")
+        if args.resume and not ckpt.is_file():
+            if len(mus) > 1 and _converged(out):
+                print(f"relax: {out}: converged before; skipped (no checkpoint to resume)", file=sys.stderr)
+                continue
+            raise FileNotFoundError(f"--resume: no checkpoint {str(ckpt)!r} to resume from (a run leaves one "
+                                    "when it is interrupted or stops unconverged); run without --resume "
+                                    "to start afresh")
+        jobs.append((mu, out, ckpt))
+    packing = read(resolve("packing", args.input)) if args.input is not None else None
+    status = 0
+    for mu, out, ckpt in jobs:
+        try:
+            with _sigterm_interrupts(RunInterrupted):
+                result = run(scene, packing.copy() if packing is not None else None, mu=mu, checkpoint=ckpt,
+                             resume=args.resume, progress=not args.quiet,
+                             max_steps=args.max_steps, source=args.input)
+        except RunInterrupted as exc:
+            name = signal.Signals(exc.signum).name
+            where = f" at step {exc.steps}" if exc.steps is not None else ""
+            saved = (f"; state saved to {exc.checkpoint}: continue with --resume" if exc.checkpoint
+                     else "; nothing saved")
+            print(f"relax: {out}: interrupted by {name}{where}{saved}", file=sys.stderr)
+            return 128 + exc.signum
         result.info["scene"] = str(args.scene)
         result.write(out)
         print(f"{out}: mu={mu:g} phi={result.packing_fraction:.5f} Z={result.info['Z']:.4f} "
@@ -86,6 +115,40 @@ def run_command(args) -> int:
                   f"continue with --resume", file=sys.stderr)
             status = 3
     return status
+
+
+def _converged(out: Path) -> bool:
+    """True if ``out`` is a relax output marked converged."""
+    if not out.is_file():
+        return False
+    from hardpack import read
+
+    try:
+        return bool(read(out).info.get("converged", False))
+    except (OSError, ValueError, KeyError):
+        return False
+
+
+class _sigterm_interrupts:
+    """While active (main thread only), SIGTERM raises ``exc_type(SIGTERM)`` like Ctrl-C raises
+    KeyboardInterrupt; :func:`relax.run` defers both to its next chunk boundary and checkpoints."""
+
+    def __init__(self, exc_type):
+        self.exc_type = exc_type
+        self.old = None
+
+    def _handler(self, signum, frame):
+        raise self.exc_type(signum)
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGTERM, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGTERM, self.old)
+        return False
 
 
 def register(subparsers) -> None:
@@ -109,6 +172,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (SceneError, ValueError, TypeError, FileNotFoundError) as exc:
+    except (SceneError, ValueError, TypeError, OSError) as exc:
+        # OSError: FileNotFoundError, IsADirectoryError, PermissionError, ... (the message names the path)
         print(f"relax: error: {exc}", file=sys.stderr)
         return 2

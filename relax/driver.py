@@ -10,12 +10,25 @@ Stop criteria (all must hold, after ``stop.min_steps`` steps):
 
 A run that reaches ``stop.max_steps`` or ``stop.max_wall_time`` first
 returns with ``info["converged"] = False`` (the CLI then exits with status 3).
+
+Step schedule.  The run advances in chunks of :data:`CHUNK_STEPS` steps whose
+boundaries lie at multiples of :data:`CHUNK_STEPS` (and at ``max_steps``); the
+stop criteria, the physical invariants, SIGINT/SIGTERM, progress lines and
+checkpoints are handled only at those boundaries.  The wall clock decides only
+*whether* a progress line or a checkpoint is written at a boundary (and the
+``max_wall_time`` stop), never where the boundaries fall, so the result is a
+function of the input and the scene alone, and a checkpoint resumed continues
+the uninterrupted run bit for bit.  (With friction the boundaries change the
+trajectory in its last bits: see :meth:`relax.engine.Engine.step`.)
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -24,13 +37,94 @@ import numpy as np
 from hardpack.packing import Packing
 
 from . import _kernels_step as K
-from .checkpoint import fingerprint, read_checkpoint, write_checkpoint
+from .checkpoint import fingerprint, packing_digest, read_checkpoint, write_checkpoint
 from .contacts import mechanical_coordination, stress_tensor
 from .engine import Engine
 from .protocols import starting_packing, unjam
 from .scene import Scene
 
 _FP_EXCLUDE = ("stop.", "output.")
+
+#: Steps per chunk: stop criteria, invariants, signals, progress and checkpoints are handled
+#: every CHUNK_STEPS steps (at step counts that are multiples of it).  Part of the checkpoint
+#: fingerprint, since the chunk boundaries enter the frictional trajectory.
+CHUNK_STEPS = 200
+#: Largest packing fraction a run may reach: above the densest sphere packing (0.7405) plus the
+#: overlaps of soft contacts at sane pressures.  A run beyond it compresses without bound.
+PHI_MAX = 0.75
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped :func:`run` at a chunk boundary (after writing the checkpoint, if any).
+
+    Attributes
+    ----------
+    signum : int
+        The signal (``signal.SIGINT`` or ``signal.SIGTERM``).
+    checkpoint : str or None
+        The checkpoint written, if the run had one.
+    steps : int or None
+        The step reached.
+    """
+
+    def __init__(self, signum: int, checkpoint=None, steps=None):
+        self.signum = int(signum)
+        self.checkpoint = None if checkpoint is None else str(checkpoint)
+        self.steps = steps
+        name = signal.Signals(self.signum).name
+        where = f" at step {steps}" if steps is not None else ""
+        saved = f"; state saved to {self.checkpoint} (continue with resume)" if self.checkpoint else ""
+        super().__init__(f"interrupted by {name}{where}{saved}")
+
+
+class ImpossibleRunError(ValueError):
+    """A physical invariant broke while running (box below twice the neighbour cutoff, φ > PHI_MAX)."""
+
+
+@contextlib.contextmanager
+def _deferred_signals():
+    """Hold SIGINT and SIGTERM until the caller looks (at a chunk boundary).
+
+    Only signals with a Python handler are deferred (SIGINT by default; SIGTERM
+    when the command installed one, as ``coordinon relax`` does); a SIGTERM with
+    the default action still ends the process at once.  Only in the main thread
+    (elsewhere signals cannot be handled).  Yields a list that receives the
+    numbers of the signals that arrived.
+    """
+    pending: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield pending
+        return
+    saved = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        old = signal.getsignal(sig)
+        if callable(old):
+            saved[sig] = old
+            signal.signal(sig, lambda signum, frame: pending.append(signum))
+    try:
+        yield pending
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+
+
+def _check_invariants(engine: Engine, phi_max: float) -> None:
+    """Stop a run that has left physics: box below twice the neighbour cutoff, or φ above ``phi_max``."""
+    cut = 2.0 * float(engine.R.max()) + engine.skin
+    lengths = engine.box[engine.periodic]
+    if lengths.size and lengths.min() <= 2.0 * cut:
+        raise ImpossibleRunError(
+            f"relax: stopped at step {engine.steps}: the periodic box ({' x '.join(f'{b:.4g}' for b in engine.box)}) "
+            f"has shrunk below twice the neighbour cutoff {cut:.4g} (2 R_max + skin) with {engine.n} grains, "
+            "too few to hold the target pressure; use more grains (N >= 50) or check the material "
+            "(e.g. material.shear_modulus given as a bare number in Pa)")
+    phi = engine.phi
+    if not phi < phi_max:
+        raise ImpossibleRunError(
+            f"relax: stopped at step {engine.steps}: packing fraction {phi:.4g} exceeds {phi_max:.4g} (the densest "
+            "sphere packing, 0.7405, plus the overlaps of soft contacts): the grains are being squeezed into "
+            "each other; check material.shear_modulus against effects.pressure.target (a bare number is Pa: "
+            "write '29 GPa')")
 
 
 def _validate_packing(packing: Packing, skin_rel: float) -> None:
@@ -45,6 +139,8 @@ def _validate_packing(packing: Packing, skin_rel: float) -> None:
     if packing.box.min() <= 2.0 * cut:
         raise ValueError(f"input packing: the smallest box length {packing.box.min():.4g} must exceed twice the "
                          f"neighbour cutoff {cut:.4g} (2 R_max + skin); use more grains or a smaller protocol.skin")
+    from hardpack.neighbors import check_overlaps
+    check_overlaps(packing.positions, packing.radii, packing.box, what="input packing")  # > 10 % refused
 
 
 def _say(msg: str, progress: bool) -> None:
@@ -53,7 +149,7 @@ def _say(msg: str, progress: bool) -> None:
 
 
 def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume: bool = False,
-        progress: bool = True, max_steps: int | None = None) -> Packing:
+        progress: bool = True, max_steps: int | None = None, source: str | None = None) -> Packing:
     """Relax ``packing`` to static equilibrium under ``scene``.
 
     Parameters
@@ -66,14 +162,23 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     mu : float, optional
         Friction coefficient μ ≥ 0, overriding the scene (μ = 0: frictionless kernel).
     checkpoint : path, optional
-        Checkpoint file, written atomically every ``output.checkpoint_interval``
-        seconds and on Ctrl-C; removed when the run converges.
+        Checkpoint file, written atomically at the first chunk boundary after
+        each ``output.checkpoint_interval`` seconds, on SIGINT/SIGTERM and when
+        the run stops unconverged; removed when the run converges.
     resume : bool
-        Continue from ``checkpoint`` (same scene, μ and N, checked by fingerprint).
+        Continue from ``checkpoint`` (same scene, μ, N and input packing, checked
+        by fingerprint), bit for bit as the uninterrupted run.  A missing
+        checkpoint is an error, not a fresh start.
     progress : bool
-        A progress line on stderr every ``output.progress_interval`` seconds.
+        A progress line on stderr at the first chunk boundary after each
+        ``output.progress_interval`` seconds.
     max_steps : int, optional
         Override ``stop.max_steps`` (e.g. to simulate an interrupted run in tests).
+        A multiple of :data:`CHUNK_STEPS` keeps the chunk grid of the
+        uninterrupted run, so that resuming gives its bits.
+    source : str, optional
+        The packing's file name for messages (default: the path given, the
+        scene's input file, or "random start").
 
     Returns
     -------
@@ -87,7 +192,16 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     Raises
     ------
     ValueError
-        Bad input (NaN, μ < 0, box too small), before any work.
+        Bad input (NaN, μ < 0, box too small), before any work; a checkpoint
+        that is missing, unreadable or made for another scene, μ, N or input.
+    ImpossibleRunError
+        (a ValueError) While running, at a chunk boundary: the periodic box
+        shrank below twice the neighbour cutoff, or φ exceeds
+        max(:data:`PHI_MAX`, φ_start + 0.02).
+    RunInterrupted
+        (a KeyboardInterrupt) SIGINT, or SIGTERM where the caller installed a
+        Python handler for it, arrived; raised at the next chunk boundary
+        after the checkpoint is written.
     FloatingPointError
         If the integration blows up (never happens within the stability bound).
     """
@@ -99,11 +213,20 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     mu = scene.mu
     params = scene.params
     if packing is None:
+        source = source or scene.input_packing or "random start"
         packing = starting_packing(scene)
     elif not isinstance(packing, Packing):
         from hardpack import read
+        source = source or str(packing)
         packing = read(packing)
-    _validate_packing(packing, float(params.get("protocol.skin", 0.1)))
+    source = source or "input packing"
+    if packing.n == 0:
+        raise ValueError(f"{source}: the packing has no grains (N = 0); nothing to relax")
+    try:
+        _validate_packing(packing, float(params.get("protocol.skin", 0.1)))
+    except ValueError as exc:   # name the file: "input packing: ..." -> "<file>: ..."
+        msg = str(exc)
+        raise ValueError(f"{source}: {msg.removeprefix('input packing: ')}") from None
     mat = scene.material
     length_scale = mat.length_scale_m(float(packing.radii.mean()))
     positions, box = packing.positions.copy(), packing.box.copy()
@@ -118,16 +241,26 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
         vel = rng.normal(size=engine.v.shape) * shake * math.sqrt(engine.prm[K.P_PT])
         engine.v[:] = vel - vel.mean(axis=0)
     n = engine.n
-    fp = fingerprint({k: v for k, v in params.items() if not k.startswith(_FP_EXCLUDE)}, mu, n)
+    phi_max = max(PHI_MAX, engine.phi + 0.02)     # from the start state, the same on resume
+    digest = packing_digest(packing.positions, packing.radii, packing.box)
+    fp = fingerprint({k: v for k, v in params.items() if not k.startswith(_FP_EXCLUDE)}, mu, n,
+                     inputs=f"{digest}|chunk={CHUNK_STEPS}")
     spent_before = 0.0
     if resume:
         if checkpoint is None:
             raise ValueError("resume: needs a checkpoint path")
         arrays, header = read_checkpoint(checkpoint)
+        if header.get("input_digest") not in (None, digest):
+            raise ValueError(f"{checkpoint}: checkpoint was made from another input packing (digest "
+                             f"{header.get('input_digest')} != {digest} of this input); resume with the input "
+                             "it was made from, or delete it / drop --resume to start afresh")
         if header.get("fingerprint") != fp:
-            raise ValueError(f"{checkpoint}: checkpoint was written for another scene, μ or N "
+            raise ValueError(f"{checkpoint}: checkpoint was written for another scene, μ, N or coordinon version "
                              f"(fingerprint {header.get('fingerprint')} != {fp}); delete it or drop --resume")
-        engine.load_state(arrays)
+        try:
+            engine.load_state(arrays)
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"{checkpoint}: cannot resume from it ({exc}); delete it or drop --resume") from None
         spent_before = float(header.get("wall_time_s", 0.0))
         _say(f"relax: resumed from {checkpoint} at step {engine.steps}", progress)
 
@@ -143,7 +276,8 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     dbar = 2.0 * float(engine.R.mean())
 
     def header():
-        return {"fingerprint": fp, "scene": scene.path, "mu": mu, "n": n, "steps": engine.steps,
+        return {"fingerprint": fp, "input_digest": digest, "chunk_steps": CHUNK_STEPS, "scene": scene.path,
+                "mu": mu, "n": n, "steps": engine.steps,
                 "wall_time_s": spent_before + time.perf_counter() - t_start}
 
     def measures():
@@ -154,43 +288,45 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
         perr = abs(engine.pressure_red - p_target) / p_target if engine.servo else 0.0
         return fr, ke_ratio, perr, ke
 
-    chunk = 200
     last_pr = last_ck = time.perf_counter()
     converged = False
     reason = "max_steps"
-    try:
-        while True:
-            fr, ke_ratio, perr, _ = measures()
-            if engine.steps >= min_steps and fr < force_tol and ke_ratio < ke_tol and perr < p_tol:
-                converged, reason = True, "converged"
-                break
-            if engine.steps >= max_steps:
-                reason = "max_steps"
-                break
-            now = time.perf_counter()
-            if spent_before + now - t_start > max_wall:
-                reason = "max_wall_time"
-                break
-            if now - last_pr >= pr_every:
-                last_pr = now
-                _say(f"relax: step {engine.steps:>9d}  phi={engine.phi:.5f}  "
-                     f"P={engine.pressure_red * mat.shear_modulus:.4g} Pa  contacts={int(engine.stats[K.S_NC])}  "
-                     f"F_res/<f>={fr:.2e}  KE={ke_ratio:.2e}  dt={engine.prm[K.P_DT] * engine.tau_s:.3g} s", progress)
-            if checkpoint is not None and now - last_ck >= ck_every:
-                last_ck = now
+    with _deferred_signals() as pending:
+        try:
+            while True:
+                # a chunk boundary: everything below reads the state and decides from it alone,
+                # except the wall clock, which only says whether to print or checkpoint now
+                fr, ke_ratio, perr, _ = measures()
+                if engine.steps >= min_steps and fr < force_tol and ke_ratio < ke_tol and perr < p_tol:
+                    converged, reason = True, "converged"
+                    break
+                if engine.steps >= max_steps:
+                    reason = "max_steps"
+                    break
+                _check_invariants(engine, phi_max)
+                if pending:
+                    raise RunInterrupted(pending[0])
+                now = time.perf_counter()
+                if spent_before + now - t_start > max_wall:
+                    reason = "max_wall_time"
+                    break
+                if now - last_pr >= pr_every:
+                    last_pr = now
+                    _say(f"relax: step {engine.steps:>9d}  phi={engine.phi:.5f}  "
+                         f"P={engine.pressure_red * mat.shear_modulus:.4g} Pa  contacts={int(engine.stats[K.S_NC])}  "
+                         f"F_res/<f>={fr:.2e}  KE={ke_ratio:.2e}  dt={engine.prm[K.P_DT] * engine.tau_s:.3g} s",
+                         progress)
+                if checkpoint is not None and now - last_ck >= ck_every:
+                    last_ck = now
+                    write_checkpoint(checkpoint, engine.state_arrays(), header())
+                engine.step(min(CHUNK_STEPS - engine.steps % CHUNK_STEPS, max_steps - engine.steps))
+        except KeyboardInterrupt as exc:
+            # RunInterrupted comes at a chunk boundary; a bare KeyboardInterrupt (a handler of the
+            # caller's raising) is treated the same way
+            signum = exc.signum if isinstance(exc, RunInterrupted) else signal.SIGINT
+            if checkpoint is not None:
                 write_checkpoint(checkpoint, engine.state_arrays(), header())
-            t0 = time.perf_counter()
-            engine.step(min(chunk, max_steps - engine.steps))
-            el = time.perf_counter() - t0
-            if el < 0.05 and chunk < 20000:
-                chunk *= 2
-            elif el > 0.4 and chunk > 50:
-                chunk //= 2
-    except KeyboardInterrupt:
-        if checkpoint is not None:
-            write_checkpoint(checkpoint, engine.state_arrays(), header())
-            _say(f"relax: interrupted; state saved to {checkpoint} (continue with resume)", progress)
-        raise
+            raise RunInterrupted(signum, checkpoint, engine.steps) from None
     if checkpoint is not None:
         if converged:
             Path(checkpoint).unlink(missing_ok=True)

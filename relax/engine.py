@@ -232,6 +232,16 @@ class Engine:
     def step(self, nsteps: int, record: bool = False):
         """Advance ``nsteps`` time steps; with ``record`` fill the contact table at the end.
 
+        One call is one *chunk*: the kernel evaluates the forces at the start
+        of the chunk (with a zero tangential increment) and after every step,
+        so a chunk boundary evaluates the forces of the same state twice.  For
+        frictionless grains the second evaluation gives the same bits; with
+        friction it projects the tangential springs onto the tangent plane once
+        more (an approximate, not idempotent, projection) and re-applies the
+        Coulomb cap, which changes the history in its last bits.  The
+        trajectory therefore depends on where the chunk boundaries fall, and
+        :func:`relax.run` places them at fixed step counts.
+
         Raises
         ------
         FloatingPointError
@@ -361,11 +371,20 @@ class Engine:
 
     # --------------------------------------------------------- state i/o
     def state_arrays(self) -> dict:
-        """Everything needed to continue exactly (for checkpoints): the neighbour list is kept as is."""
+        """Everything needed to continue exactly (for checkpoints): the neighbour list is kept as is.
+
+        Besides the integrated state (positions, velocities, spins, box, tangential
+        history, neighbour list, ``prm`` with the pending half step and ``stats``,
+        whose ``S_STEPS`` is the step count) this holds the forces, torques and
+        Gershgorin row sums of the last force evaluation: the stop criteria read
+        them at a chunk boundary, and recomputing them would need another force
+        evaluation, which with friction changes the tangential history in its
+        last bits (see :meth:`step`).
+        """
         m = int(self.start[-1])
         out = {"x": self.x, "v": self.v, "w": self.w, "box": self.box, "prm": self.prm, "stats": self.stats,
                "box_ref": self.box_ref, "xref": self.xref, "start": self.start, "nbj": self.nbj[:m],
-               "nbs": self.nbs[:m]}
+               "nbs": self.nbs[:m], "f": self.f, "tq": self.tq, "stiff": self.stiff}
         if self.fric:
             out["hist"] = self.hist[:m]
         if self.hw.shape[0]:
@@ -378,10 +397,15 @@ class Engine:
             raise ValueError(f"checkpoint: has {s['x'].shape[0]} grains, the run has {self.n}")
         if self.fric != ("hist" in s):
             raise ValueError("checkpoint: written with another friction setting")
-        for name in ("x", "v", "box", "prm", "stats", "box_ref", "xref"):
+        missing = [k for k in ("f", "tq", "stiff") if k not in s]
+        if missing:
+            raise ValueError(f"checkpoint: no {', '.join(missing)} (written by an older coordinon version); "
+                             "delete it and run without resume")
+        for name in ("x", "v", "box", "prm", "stats", "box_ref", "xref", "f", "stiff"):
             getattr(self, name)[:] = s[name]
         if self.rot:
             self.w[:] = s["w"]
+            self.tq[:] = s["tq"]
         m = s["nbj"].shape[0]
         cap = max(self.nbj.shape[0], m + 16)
         self.start = np.array(s["start"], np.int64)

@@ -54,6 +54,9 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
 
 # Ranges: key -> (low, high, low_inclusive, high_inclusive, explanation)
 _RANGES = {
+    "material.shear_modulus": (0.0, math.inf, False, False, "a modulus in Pa, e.g. '29 GPa'"),
+    "material.radius": (0.0, math.inf, False, False, "a length in m, e.g. '50 um'"),
+    "material.density": (0.0, math.inf, False, False, "a density in kg/m^3, e.g. '2500 kg/m^3'"),
     "material.poisson_ratio": (-1.0, 0.5, False, False, ""),
     "effects.hertz.restitution": (0.0, 1.0, False, True, "coefficient of normal restitution"),
     "effects.hertz.gamma": (0.0, math.inf, True, False, ""),
@@ -162,7 +165,11 @@ class Scene:
         from hardpack.builtin import resolve
 
         path = resolve("scene", path)
-        text = path.read_text()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise SceneError(f"{path}: not a scene file: byte {exc.start} is not UTF-8 text (a binary file?); "
+                             "a scene is a TOML text file, see docs/scene-format.md") from None
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
@@ -235,6 +242,7 @@ class Scene:
                  "restitution, tsuji, viscous, or declare [effects.background_damping]/[effects.local_damping]")
         if "friction" in effects and flat["effects.friction.mu"] == 0.0:
             effects.discard("friction")
+        _check_plausible_material(flat, data.get("material"), fail, where, text)
         material = Material(flat["material.shear_modulus"], flat["material.poisson_ratio"],
                             flat["material.radius"], flat["material.density"])
         inp = flat.get("input.packing")
@@ -324,6 +332,38 @@ class Scene:
     def __repr__(self) -> str:
         src = f"Scene.from_toml({self.path!r})" if self.path else f"Scene(name={self.name!r})"
         return f"{src}  # protocol={self.protocol}, effects={sorted(self.effects)}, mu={self.mu:g}"
+
+
+# Material values of granular matter, from hydrogel beads to steel and tungsten carbide (key ->
+# (low, high, SI unit, the glass-bead value written with a unit)).  A value outside is refused when it
+# was given as a bare number (its unit is a guess: `shear_modulus = 29` is 29 Pa, not 29 GPa) and
+# warned about when it carries a unit.
+PLAUSIBLE = {
+    "material.shear_modulus": (1e3, 1e12, "Pa", "'29 GPa'"),
+    "material.radius": (1e-7, 1.0, "m", "'50 um'"),
+    "material.density": (10.0, 3e4, "kg/m^3", "'2500 kg/m^3'"),
+}
+
+
+class SceneWarning(UserWarning):
+    """A scene value that is legal but far outside what the scenes describe."""
+
+
+def _check_plausible_material(flat: dict, raw, fail, where: str, text: str) -> None:
+    import warnings
+
+    raw = raw if isinstance(raw, dict) else {}
+    for dotted, (lo, hi, unit, example) in PLAUSIBLE.items():
+        v = flat.get(dotted)
+        if v is None or lo <= v <= hi:
+            continue
+        key = dotted.split(".")[1]
+        problem = (f"{v:g} {unit} is far outside the range of granular materials [{lo:g}, {hi:g}] {unit}")
+        if not isinstance(raw.get(key), str):   # a bare number, i.e. SI: probably a unit forgotten
+            fail(dotted, problem + f" (a bare number is in {unit}); write the unit, e.g. {key} = {example}")
+        line = _find_line(text, dotted) if text else None
+        warnings.warn(f"{where}:{line}: {dotted}: {problem}; check the unit" if line else
+                      f"{where}: {dotted}: {problem}; check the unit", SceneWarning, stacklevel=4)
 
 
 def _convert(value, kind: str):

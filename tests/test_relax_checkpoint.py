@@ -1,4 +1,5 @@
-"""Checkpoints: atomic writes, exact continuation, and a killed run resumed to the same state."""
+"""Checkpoints: atomic writes, bit-for-bit continuation (after max_steps, SIGINT, SIGTERM, SIGKILL),
+refusals (missing, corrupt, or made from another input)."""
 
 import os
 import signal
@@ -13,10 +14,45 @@ import pytest
 import relax
 from hardpack import read
 from relax.checkpoint import fingerprint, read_checkpoint, write_checkpoint
+from relax.driver import CHUNK_STEPS, RunInterrupted
 
 ROOT = Path(__file__).resolve().parents[1]
 RCP = ROOT / "scenes" / "rcp-line.toml"
 LS = ROOT / "data_small" / "ls_n1000_s1.h5"
+LS300 = ROOT / "data_small" / "ls_n300_s1.h5"
+POLY = ROOT / "data_small" / "ls_n1000_poly0.1_s3.h5"
+
+
+def _scene300(tmp_path, fraction=0.5):
+    """The RCP-line scene on the N = 300 LS packing, a checkpoint at every chunk boundary after 10 ms."""
+    text = RCP.read_text().replace('packing = "../data_small/ls_n1000_s1.h5"', f'packing = "{LS300}"')
+    text = text.replace('checkpoint_interval = "10 s"', 'checkpoint_interval = "0.01 s"')
+    text = text.replace("fraction = 0.5", f"fraction = {fraction}")
+    p = tmp_path / "rcp300.toml"
+    p.write_text(text)
+    return p
+
+
+def assert_same_bits(a, b):
+    """Two relax outputs are bit-identical: positions, velocities, box, contact table, residuals, steps."""
+    assert a.info["steps"] == b.info["steps"]
+    for name in ("positions", "velocities", "box", "radii"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    for key in ("i", "j", "shift", "overlap", "fn", "ft", "sliding"):
+        assert np.array_equal(a.contacts[key], b.contacts[key]), key
+    for key in ("force_residual", "torque_residual", "rattler"):
+        assert np.array_equal(a.particle_data[key], b.particle_data[key]), key
+    for key in ("Z", "phi", "pressure", "max_unbalanced_force_ratio", "ke_per_grain", "converged"):
+        assert a.info[key] == b.info[key], key
+
+
+def force_balance_ratio(p):
+    """max_i |Σ_c F_c| / ⟨|f_n|⟩ from the output's contact table alone (numpy, not the engine's residual)."""
+    f = p.contacts["fn"] + p.contacts["ft"]          # force on j from i, N
+    net = np.zeros((p.n, 3))
+    np.add.at(net, p.contacts["j"], f)
+    np.add.at(net, p.contacts["i"], -f)
+    return float(np.sqrt((net ** 2).sum(axis=1)).max() / np.linalg.norm(p.contacts["fn"], axis=1).mean())
 
 
 def test_write_read_roundtrip_and_no_partial_file(tmp_path):
@@ -39,19 +75,111 @@ def _scene(tmp_path):
     return p
 
 
-def test_interrupted_run_continues_exactly(tmp_path):
-    """Stopping after k steps and resuming from the checkpoint gives the uninterrupted result."""
-    sc = _scene(tmp_path)
+def test_interrupted_run_continues_bit_for_bit(tmp_path):
+    """Stopping on the chunk grid and resuming from the checkpoint gives the uninterrupted run's bits,
+    and the result is in force balance by an independent count (before the fix a resumed run was
+    declared converged at once, with zero forces)."""
+    sc = _scene300(tmp_path)
     ck = tmp_path / "run.ckpt.npz"
-    full = relax.run(sc, None, mu=0.5, progress=False)
-    part = relax.run(sc, None, mu=0.5, progress=False, checkpoint=ck, max_steps=full.info["steps"] // 2)
-    assert not part.info["converged"] and ck.is_file()
-    done = relax.run(sc, None, mu=0.5, progress=False, checkpoint=ck, resume=True)
+    full = relax.run(sc, None, mu=0.1, progress=False)
+    assert full.info["converged"]
+    k = (full.info["steps"] // 2) // CHUNK_STEPS * CHUNK_STEPS
+    part = relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, max_steps=k)
+    assert not part.info["converged"] and part.info["steps"] == k and ck.is_file()
+    done = relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, resume=True)
     assert done.info["converged"] and not ck.exists()      # removed once converged
-    assert abs(done.info["Z"] - full.info["Z"]) <= 0.05
-    assert abs(done.packing_fraction - full.packing_fraction) <= 0.002
+    assert_same_bits(done, full)
+    tol = float(relax.Scene.from_toml(sc).params["stop.force_tol"])
+    assert force_balance_ratio(done) < tol
     with pytest.raises(ValueError, match="another scene"):
         relax.run(sc, None, mu=0.7, progress=False, checkpoint=part_ck(tmp_path, sc), resume=True)
+
+
+def test_resume_refuses_another_input(tmp_path):
+    """A checkpoint made from one packing is not continued with another of the same N."""
+    sc = _scene(tmp_path)
+    ck = tmp_path / "mono.ckpt.npz"
+    relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, max_steps=CHUNK_STEPS)
+    with pytest.raises(ValueError, match="another input packing"):
+        relax.run(sc, POLY, mu=0.1, progress=False, checkpoint=ck, resume=True)
+
+
+def test_resume_refuses_missing_and_corrupt_checkpoints(tmp_path):
+    sc = _scene300(tmp_path)
+    with pytest.raises(FileNotFoundError, match="nothing to resume"):
+        relax.run(sc, None, mu=0.1, progress=False, checkpoint=tmp_path / "none.npz", resume=True)
+    ck = tmp_path / "c.npz"
+    relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, max_steps=CHUNK_STEPS)
+    data = ck.read_bytes()
+    for name, blob in (("truncated", data[: len(data) // 2]), ("garbage", b"\x00" * 100), ("empty", b"")):
+        bad = tmp_path / f"{name}.npz"
+        bad.write_bytes(blob)
+        with pytest.raises(ValueError, match=f"{bad}: not a readable relax checkpoint.*delete it"):
+            relax.run(sc, None, mu=0.1, progress=False, checkpoint=bad, resume=True)
+    r = subprocess.run([sys.executable, "-m", "relax", str(sc), "--mu", "0.1", "-o", str(tmp_path / "t.h5"),
+                        "--checkpoint", str(tmp_path / "truncated.npz"), "--resume", "-q"],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 2 and "truncated.npz: not a readable relax checkpoint" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+_REF: dict = {}
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_then_resume_is_bit_for_bit(tmp_path, sig):
+    """SIGINT or SIGTERM a `python -m relax` run: it checkpoints at the next chunk boundary, says
+    --resume and exits 130 / 143; --resume then gives the uninterrupted run's bits, in force balance."""
+    sc = _scene300(tmp_path, fraction=0.2)       # ~2·10^4 steps, ~0.7 s: time to interrupt it
+    out = tmp_path / "out.h5"
+    ck = tmp_path / "out.h5.ckpt.npz"
+    # SIGINT through `python -m relax`, SIGTERM through `coordinon relax`: both entry points
+    exe = [sys.executable, "-m", "relax"] if sig == signal.SIGINT else [str(Path(sys.executable).parent / "coordinon"),
+                                                                         "relax"]
+    cmd = exe + [str(sc), "--mu", "0.1", "-o", str(out), "-q"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not ck.exists() and proc.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.005)
+    assert proc.poll() is None, "the run finished before its first checkpoint; nothing to interrupt"
+    proc.send_signal(sig)
+    err = proc.communicate(timeout=120)[1]
+    assert proc.returncode == 128 + sig, err
+    assert "continue with --resume" in err and signal.Signals(sig).name in err
+    assert not out.exists()
+    steps = read_checkpoint(ck)[1]["steps"]
+    assert steps % CHUNK_STEPS == 0 and steps > 0
+    res = subprocess.run(cmd + ["--resume"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    resumed = read(out)
+    assert resumed.info["converged"] and resumed.info["steps"] > steps
+    if "signal" not in _REF:                    # the uninterrupted run, shared by both signals
+        _REF["signal"] = relax.run(sc, None, mu=0.1, progress=False)
+    ref = _REF["signal"]
+    assert_same_bits(resumed, ref)
+    assert force_balance_ratio(resumed) < float(relax.Scene.from_toml(sc).params["stop.force_tol"])
+
+
+def test_interrupt_in_process_raises_run_interrupted(tmp_path, monkeypatch):
+    """A SIGINT arriving mid-run is held to the next chunk boundary, then checkpointed and raised."""
+    sc = _scene300(tmp_path)
+    ck = tmp_path / "i.ckpt.npz"
+    from relax.engine import Engine
+    real = Engine.step
+    calls = []
+
+    def step(self, n, record=False):
+        calls.append(n)
+        if len(calls) == 3:
+            os.kill(os.getpid(), signal.SIGINT)      # delivered while the chunk is being stepped
+        return real(self, n, record)
+
+    monkeypatch.setattr(Engine, "step", step)
+    with pytest.raises(RunInterrupted) as info:
+        relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck)
+    assert info.value.signum == signal.SIGINT and info.value.checkpoint == str(ck)
+    header = read_checkpoint(ck)[1]
+    assert header["steps"] == info.value.steps and header["steps"] % CHUNK_STEPS == 0
 
 
 def part_ck(tmp_path, sc):
@@ -81,5 +209,4 @@ def test_killed_process_resumes_to_same_state(tmp_path):
     resumed = read(out)
     assert resumed.info["steps"] > header0["steps"]
     ref = relax.run(sc, None, mu=1.0, progress=False)
-    assert abs(resumed.info["Z"] - ref.info["Z"]) <= 0.05
-    assert abs(resumed.packing_fraction - ref.packing_fraction) <= 0.002
+    assert_same_bits(resumed, ref)      # checkpoints lie on the chunk grid, so even SIGKILL resumes exactly

@@ -45,3 +45,35 @@ def test_series_and_exit_status(tmp_path):
     r = subprocess.run([sys.executable, "-m", "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "-1"],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 2 and "--mu" in r.stderr
+
+
+def _relax(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "0.1",
+                           "--input", str(ROOT / "data_small" / "ls_n300_s1.h5"), "-q", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def test_unwritable_outputs_fail_before_work(tmp_path):
+    """An output that is a folder, an output or checkpoint in a 'folder' that is a file, a missing
+    folder: rc 2 at once, the path named, no traceback, no work done (root ignores permission bits,
+    so these cases do not rely on them).  Before the fix the run went first, then a traceback."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    (tmp_path / "adir.h5").mkdir()
+    cases = [(["-o", tmp_path / "adir.h5"], "adir.h5' is a folder"),
+             (["-o", afile / "out.h5"], "afile' is a file, not a folder"),
+             (["-o", tmp_path / "ok.h5", "--checkpoint", afile / "c.npz"], "--checkpoint"),
+             (["-o", tmp_path / "ok.h5", "--checkpoint", tmp_path / "adir.h5"], "--checkpoint"),
+             (["-o", tmp_path / "missing" / "out.h5"], "does not exist")]
+    for args, text in cases:
+        r = _relax(*args)
+        assert r.returncode == 2, (args, r.stderr)
+        assert text in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "ok.h5").exists()
+
+
+def test_resume_without_a_checkpoint_refuses(tmp_path):
+    """Before the fix `--resume` silently started afresh when there was no checkpoint."""
+    r = _relax("-o", tmp_path / "r.h5", "--resume")
+    assert r.returncode == 2 and "no checkpoint" in r.stderr and "without --resume" in r.stderr, r.stderr
+    assert not (tmp_path / "r.h5").exists()

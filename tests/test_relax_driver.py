@@ -163,3 +163,67 @@ def test_rlp_line_series():
     assert all(r.info["converged"] for r in runs)
     assert np.all(np.diff(Z) < 0) and np.all(np.diff(phi) < 0)
     assert phi[-1] <= 0.60 and Z[-1] <= 4.7
+
+
+def test_result_does_not_depend_on_the_clock(tmp_path, monkeypatch, capsys):
+    """The same run with a clock that races (every reading 0.25 s later) and a progress line and a
+    checkpoint at every chunk boundary gives the bits of a run that prints and checkpoints nothing:
+    the chunk boundaries are fixed step counts (before the fix the chunk length followed the clock)."""
+    sc = relax.Scene.from_toml(RCP).with_params(output__progress_interval=1e9, output__checkpoint_interval=1e9)
+    ls300 = ROOT / "data_small" / "ls_n300_s1.h5"
+    quiet = relax.run(sc, ls300, mu=0.1, progress=False)
+    ticks = iter(range(10**9))
+    monkeypatch.setattr(relax.driver.time, "perf_counter", lambda: 0.25 * next(ticks))
+    busy = relax.run(sc.with_params(output__progress_interval=1e-9, output__checkpoint_interval=1e-9), ls300,
+                     mu=0.1, progress=True, checkpoint=tmp_path / "b.ckpt.npz")
+    monkeypatch.undo()
+    assert capsys.readouterr().err.count("relax: step") > 10
+    assert quiet.info["converged"] and busy.info["converged"]
+    assert quiet.info["steps"] == busy.info["steps"] and quiet.info["steps"] % relax.driver.CHUNK_STEPS == 0
+    for name in ("positions", "velocities", "box"):
+        assert np.array_equal(getattr(quiet, name), getattr(busy, name)), name
+    for key in ("i", "j", "fn", "ft", "overlap"):
+        assert np.array_equal(quiet.contacts[key], busy.contacts[key]), key
+
+
+def test_runaway_compression_of_two_grains_is_stopped():
+    """N = 2 under the pressure servo: the box shrinks without bound (before the fix: 3·10^6 steps,
+    φ = 4.9 written); now the run stops when the box is below twice the neighbour cutoff."""
+    two = Packing(np.array([[0.6, 0.6, 0.6], [1.8, 1.8, 1.8]]), np.array([0.5, 0.5]), np.full(3, 2.5))
+    with pytest.raises(relax.driver.ImpossibleRunError, match="box.*below twice the neighbour cutoff"):
+        relax.run(RCP, two, mu=0.1, progress=False)
+
+
+def test_squeezing_beyond_the_densest_packing_is_stopped():
+    """A modulus of 29 Pa (given with its unit, so only warned about when read from a scene) against a
+    10 kPa target squeezes the grains into each other: stopped at φ > 0.75 instead of writing φ = 47."""
+    from relax.material import Material
+    soft = dataclasses.replace(relax.Scene.from_toml(RCP), material=Material(29.0, 0.2, 50e-6, 2500.0))
+    with pytest.raises(relax.driver.ImpossibleRunError, match="packing fraction .* exceeds 0.75"):
+        relax.run(soft, ROOT / "data_small" / "ls_n300_s1.h5", mu=0.1, progress=False)
+
+
+def test_deeply_overlapping_input_is_refused_before_work():
+    """Spheres overlapping by 70 % of a diameter: refused by _validate_packing (hardpack's check,
+    tolerance 10 % of the smaller diameter), naming the pair, before any step."""
+    p = read(ROOT / "data_small" / "ls_n300_s1.h5")
+    pos = p.positions.copy()
+    pos[1] = pos[0] + [0.3 * 2 * p.radii[0], 0.0, 0.0]
+    with pytest.raises(ValueError, match=r"input packing: spheres 0 and 1 overlap by 0\.7 of the smaller diameter"):
+        relax.run(RCP, Packing(pos, p.radii, p.box), mu=0.1, progress=False)
+
+
+def test_bad_input_messages_name_the_file(tmp_path, jammed_1000):
+    """`relax` errors about the input name the packing file (before: 'input packing: ...' or, for
+    N = 0, numpy's 'zero-size array to reduction operation')."""
+    p = jammed_1000.copy()
+    p.positions[7, 1] = np.nan
+    with pytest.raises(ValueError, match=r"^nan\.h5: positions contains NaN"):
+        relax.run(RCP, p, mu=0.1, progress=False, source="nan.h5")
+    path = tmp_path / "nan.h5"
+    p.write(path)
+    with pytest.raises(ValueError, match=rf"^{path}: positions"):
+        relax.run(RCP, path, mu=0.1, progress=False)
+    empty = Packing(np.zeros((0, 3)), np.zeros(0), np.ones(3))
+    with pytest.raises(ValueError, match="no grains"):
+        relax.run(RCP, empty, mu=0.1, progress=False, source="empty.h5")

@@ -87,3 +87,39 @@ def test_cross_checks(tmp_path):
         Scene.from_toml(write(tmp_path, "[scene\n"))
     with pytest.raises(FileNotFoundError):
         Scene.from_toml(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize("material, key, fix", [
+    ("shear_modulus = 29", "material.shear_modulus", "shear_modulus = '29 GPa'"),
+    ("radius = 50", "material.radius", "radius = '50 um'"),
+    ("density = 2.5", "material.density", "density = '2500 kg/m^3'"),
+    ("shear_modulus = -29", "material.shear_modulus", None),
+    ("radius = 0", "material.radius", None),
+])
+def test_material_values_carry_file_and_line(tmp_path, material, key, fix):
+    """A bare number far outside granular materials (29 = 29 Pa) is refused with the fix; a value
+    that is not > 0 too; both with file:line like every other scene error."""
+    p = write(tmp_path, GOOD.replace("[effects.hertz]", f"[material]\n{material}\n\n[effects.hertz]"))
+    lines = p.read_text().splitlines()
+    line = next(k for k, s in enumerate(lines, 1) if s.startswith(material.split()[0] + " "))
+    with pytest.raises(SceneError) as info:
+        Scene.from_toml(p)
+    msg = str(info.value)
+    assert msg.startswith(f"{p}:{line}: {key}:"), msg
+    if fix:
+        assert fix in msg and "far outside" in msg
+
+
+def test_material_with_a_unit_outside_the_range_is_warned_about(tmp_path):
+    from relax.scene import SceneWarning
+    p = write(tmp_path, GOOD.replace("[effects.hertz]", '[material]\nshear_modulus = "29 Pa"\n\n[effects.hertz]'))
+    with pytest.warns(SceneWarning, match=r"s\.toml:\d+: material.shear_modulus: 29 Pa is far outside"):
+        s = Scene.from_toml(p)
+    assert s.material.shear_modulus == 29.0
+
+
+def test_binary_scene_file_is_refused_clearly(tmp_path):
+    p = tmp_path / "b.toml"
+    p.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff\xfe")
+    with pytest.raises(SceneError, match=r"b\.toml: not a scene file: byte \d+ is not UTF-8"):
+        Scene.from_toml(p)
