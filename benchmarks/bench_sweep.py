@@ -49,7 +49,7 @@ name = "bench"
 n = [50]
 seeds = {seeds}
 mu = [0, 0.01, 0.1, 1, "inf"]
-runner = "compare.sweepfile:mu_label"
+runner = "compare.sweep.config:mu_label"
 [generator]
 sleep = {sleep}
 [relax.options]
@@ -64,13 +64,13 @@ retries = 0
 
 def overhead(workers: int = 2) -> tuple[float, list[dict]]:
     """(LocalCluster start-up s, one row per stand-in run length)."""
-    from compare.sweep import _make_client, execute_run, run_sweep
-    from compare.sweepfile import expand_runs, parse_sweep
+    from compare.sweep import execute_run, expand_runs, parse_sweep, run_sweep
+    from compare.sweep.cluster import make_client
 
     rows = []
     cfg0 = parse_sweep(SWEEP.format(seeds=[1], sleep=0.0))
     t0 = time.perf_counter()
-    with _make_client(cfg0, None, workers) as client:
+    with make_client(cfg0, None, workers) as client:
         startup = time.perf_counter() - t0
         for sleep in (0.0, 0.5):
             cfg = parse_sweep(SWEEP.format(seeds=list(range(1, 5)), sleep=sleep))
@@ -115,8 +115,7 @@ def single_runs(n: int, mus=(0.0, 1.0, 1e6), seed: int = 1) -> list[dict]:
     These are the runs of a sweep (``pipeline_runner``), timed one by one: the numbers that
     size a sweep (total ≈ Σ run times / workers) and a cluster job's walltime (the slowest run).
     """
-    from compare.sweep import pipeline_runner
-    from compare.sweepfile import RunSpec
+    from compare.sweep import RunSpec, pipeline_runner
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -150,8 +149,7 @@ def seeds_accuracy(n: int = 300, n_seeds: int = 4, mus=(0.0, 1.0), workers: int 
     the relaxer's mechanical Z per (protocol, μ) against the core-seconds those runs cost.
     """
     import hardpack
-    from compare.sweep import read_index, run_sweep
-    from compare.sweepfile import parse_sweep
+    from compare.sweep import parse_sweep, read_index, run_sweep
 
     mu_list = ", ".join(repr(float(m)) for m in mus)
     text = f"""

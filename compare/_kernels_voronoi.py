@@ -10,14 +10,25 @@ direction ŝ the cell boundary lies at
     ρ_i(ŝ) = min_{j : ŝ·r̂_ij > 0} offset_ij / (ŝ·r̂_ij),
 
 which is Eq. (vor1)'s ``r_ij / (2 ŝ·r̂_ij)`` for the bisector offset.
+
+Parallel kernels (``prange`` over cells: :func:`cell_volumes`, :func:`ray_lengths`,
+:func:`halfspace_volumes_both`, :func:`face_vectors`, :func:`plane_rows`) do per cell or
+row exactly the arithmetic of their serial counterparts (:func:`naive_cell_volumes`,
+:func:`halfspace_volumes`, the numpy expressions named in the docstrings), so the results are
+the same bits for any thread count; tests/test_compare_kernels_voronoi.py checks it.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from hardpack._numba import JIT, JIT_FAST
+
+#: Parallel variants (numba ``prange`` over cells: each cell's arithmetic is that of the serial
+#: kernel, so results do not depend on the thread count).
+JIT_PAR = dict(JIT, parallel=True)
+JIT_FAST_PAR = dict(JIT_FAST, parallel=True)
 
 
 @njit(**JIT_FAST)
@@ -32,9 +43,50 @@ def _ray(start, unit, offset, i, sx, sy, sz):
     return best
 
 
-@njit(**JIT_FAST)
+@njit(**JIT_FAST_PAR)
 def cell_volumes(start, unit, offset, dirs, weights):
     """Quadrature of Eq. (vor1): V_i = (1/3) Σ_k w_k ρ_i(ŝ_k)³ with Σ_k w_k = 4π.
+
+    Parallel over cells; per cell the loop over planes is outside the loop over
+    directions (vectorised over ŝ_k).  Every ρ_i(ŝ_k) is the minimum of the same
+    ``offset/(ŝ·r̂)`` values as in :func:`naive_cell_volumes` (the serial reference)
+    and the sum over k runs in the same order, so the results are the same bits
+    (checked by tests/test_compare_kernels_voronoi.py).  Parameters and returns as there.
+    """
+    n = start.shape[0] - 1
+    k = dirs.shape[0]
+    sx = np.ascontiguousarray(dirs[:, 0])
+    sy = np.ascontiguousarray(dirs[:, 1])
+    sz = np.ascontiguousarray(dirs[:, 2])
+    vol = np.empty(n)
+    reach = np.empty(n)
+    nblk = (n + 63) // 64
+    for blk in prange(nblk):
+        best = np.empty(k)
+        for i in range(blk * 64, min(n, blk * 64 + 64)):
+            best[:] = np.inf
+            for m in range(start[i], start[i + 1]):
+                u0, u1, u2, off = unit[m, 0], unit[m, 1], unit[m, 2], offset[m]
+                for q in range(k):
+                    c = sx[q] * u0 + sy[q] * u1 + sz[q] * u2
+                    t = off / c if c > 0.0 else np.inf
+                    if t < best[q]:
+                        best[q] = t
+            acc = 0.0
+            far = 0.0
+            for q in range(k):
+                r = best[q]
+                acc += weights[q] * r * r * r
+                if r > far:
+                    far = r
+            vol[i] = acc / 3.0
+            reach[i] = far
+    return vol, reach
+
+
+@njit(**JIT_FAST)
+def naive_cell_volumes(start, unit, offset, dirs, weights):
+    """Quadrature of Eq. (vor1): V_i = (1/3) Σ_k w_k ρ_i(ŝ_k)³ with Σ_k w_k = 4π (serial reference).
 
     Parameters
     ----------
@@ -72,7 +124,7 @@ def cell_volumes(start, unit, offset, dirs, weights):
     return vol, reach
 
 
-@njit(**JIT_FAST)
+@njit(**JIT_FAST_PAR)
 def ray_lengths(start, unit, offset, dirs):
     """ρ_i(ŝ) for one direction per particle: ``dirs`` has shape (N, 3).
 
@@ -84,7 +136,7 @@ def ray_lengths(start, unit, offset, dirs):
     """
     n = start.shape[0] - 1
     out = np.empty(n)
-    for i in range(n):
+    for i in prange(n):
         out[i] = _ray(start, unit, offset, i, dirs[i, 0], dirs[i, 1], dirs[i, 2])
     return out
 
@@ -99,6 +151,7 @@ def halfspace_volumes(start, unit, offset, tol):
     of pyramids (1/3) d_m A_m.  Degenerate vertices (more than three planes,
     as in FCC) appear several times and add zero-length edges only.  A plane
     identical to an earlier one (same û and d within ``tol``) is skipped.
+    Serial; the analysis calls its parallel form :func:`halfspace_volumes_both`.
 
     Parameters
     ----------
@@ -118,114 +171,223 @@ def halfspace_volumes(start, unit, offset, tol):
     n = start.shape[0] - 1
     vol = np.empty(n)
     for i in range(n):
-        a, b = start[i], start[i + 1]
-        m = b - a
-        if m < 4:
-            vol[i] = np.nan
-            continue
-        u = unit[a:b]
-        d = offset[a:b]
-        skip = np.zeros(m, dtype=np.bool_)
-        for p in range(m):
-            for q in range(p):
-                if (not skip[q] and abs(u[p, 0] - u[q, 0]) < 1e-12 and abs(u[p, 1] - u[q, 1]) < 1e-12
-                        and abs(u[p, 2] - u[q, 2]) < 1e-12 and abs(d[p] - d[q]) < tol):
-                    skip[p] = True
-                    break
-        nmax = m * (m - 1) * (m - 2) // 6
-        verts = np.empty((nmax, 3))
-        nv = 0
-        for p in range(m):
-            if skip[p]:
-                continue
-            for q in range(p + 1, m):
-                if skip[q]:
-                    continue
-                # c = u_p × u_q
-                c0 = u[p, 1] * u[q, 2] - u[p, 2] * u[q, 1]
-                c1 = u[p, 2] * u[q, 0] - u[p, 0] * u[q, 2]
-                c2 = u[p, 0] * u[q, 1] - u[p, 1] * u[q, 0]
-                for r in range(q + 1, m):
-                    if skip[r]:
-                        continue
-                    det = c0 * u[r, 0] + c1 * u[r, 1] + c2 * u[r, 2]
-                    if abs(det) < 1e-12:
-                        continue
-                    # x = (d_p (u_q × u_r) + d_q (u_r × u_p) + d_r (u_p × u_q)) / det
-                    x0 = (d[p] * (u[q, 1] * u[r, 2] - u[q, 2] * u[r, 1])
-                          + d[q] * (u[r, 1] * u[p, 2] - u[r, 2] * u[p, 1]) + d[r] * c0) / det
-                    x1 = (d[p] * (u[q, 2] * u[r, 0] - u[q, 0] * u[r, 2])
-                          + d[q] * (u[r, 2] * u[p, 0] - u[r, 0] * u[p, 2]) + d[r] * c1) / det
-                    x2 = (d[p] * (u[q, 0] * u[r, 1] - u[q, 1] * u[r, 0])
-                          + d[q] * (u[r, 0] * u[p, 1] - u[r, 1] * u[p, 0]) + d[r] * c2) / det
-                    inside = True
-                    for s in range(m):
-                        if x0 * u[s, 0] + x1 * u[s, 1] + x2 * u[s, 2] > d[s] + tol:
-                            inside = False
-                            break
-                    if inside:
-                        verts[nv, 0] = x0
-                        verts[nv, 1] = x1
-                        verts[nv, 2] = x2
-                        nv += 1
-        if nv < 4:
-            vol[i] = np.nan
-            continue
-        total = 0.0
-        idx = np.empty(nv, dtype=np.int64)
-        ang = np.empty(nv)
-        for p in range(m):
-            if skip[p]:
-                continue
-            k = 0
-            cx = cy = cz = 0.0
-            for v in range(nv):
-                h = verts[v, 0] * u[p, 0] + verts[v, 1] * u[p, 1] + verts[v, 2] * u[p, 2] - d[p]
-                if abs(h) <= tol:
-                    idx[k] = v
-                    cx += verts[v, 0]
-                    cy += verts[v, 1]
-                    cz += verts[v, 2]
-                    k += 1
-            if k < 3:
-                continue
-            cx /= k
-            cy /= k
-            cz /= k
-            # in-plane basis e1 ⟂ u, e2 = u × e1
-            if abs(u[p, 0]) < 0.9:
-                t0, t1, t2 = 1.0, 0.0, 0.0
-            else:
-                t0, t1, t2 = 0.0, 1.0, 0.0
-            e0 = t1 * u[p, 2] - t2 * u[p, 1]
-            e1 = t2 * u[p, 0] - t0 * u[p, 2]
-            e2 = t0 * u[p, 1] - t1 * u[p, 0]
-            en = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-            e0 /= en
-            e1 /= en
-            e2 /= en
-            f0 = u[p, 1] * e2 - u[p, 2] * e1
-            f1 = u[p, 2] * e0 - u[p, 0] * e2
-            f2 = u[p, 0] * e1 - u[p, 1] * e0
-            for t in range(k):
-                v = idx[t]
-                dx = verts[v, 0] - cx
-                dy = verts[v, 1] - cy
-                dz = verts[v, 2] - cz
-                ang[t] = np.arctan2(dx * f0 + dy * f1 + dz * f2, dx * e0 + dy * e1 + dz * e2)
-            order = np.argsort(ang[:k])
-            area2 = 0.0
-            for t in range(k):
-                v = idx[order[t]]
-                w = idx[order[(t + 1) % k]]
-                ax = verts[v, 0] - cx
-                ay = verts[v, 1] - cy
-                az = verts[v, 2] - cz
-                bx = verts[w, 0] - cx
-                by = verts[w, 1] - cy
-                bz = verts[w, 2] - cz
-                area2 += ((ay * bz - az * by) * u[p, 0] + (az * bx - ax * bz) * u[p, 1]
-                          + (ax * by - ay * bx) * u[p, 2])
-            total += d[p] * 0.5 * abs(area2) / 3.0
-        vol[i] = total
+        vol[i] = _halfspace_cell(unit[start[i]:start[i + 1]], offset[start[i]:start[i + 1]], tol)
     return vol
+
+
+@njit(**JIT_PAR)
+def halfspace_volumes_both(start, unit, offset, rstart, rrow, tol):
+    """:func:`halfspace_volumes` with each face listed from both sides.
+
+    The planes of cell i are its own rows ``start[i]:start[i+1]`` followed by the
+    rows ``rrow[rstart[i]:rstart[i+1]]`` of the faces listed by the other cell,
+    with the unit vector reversed (the cell of i seen from j's face list).  The
+    same planes in the same order as the CSR of the concatenated lists, without
+    storing it.
+    """
+    n = start.shape[0] - 1
+    vol = np.empty(n)
+    for i in prange(n):
+        a, b = start[i], start[i + 1]
+        ra, rb = rstart[i], rstart[i + 1]
+        m = (b - a) + (rb - ra)
+        u = np.empty((m, 3))
+        d = np.empty(m)
+        for t in range(b - a):
+            u[t, 0] = unit[a + t, 0]
+            u[t, 1] = unit[a + t, 1]
+            u[t, 2] = unit[a + t, 2]
+            d[t] = offset[a + t]
+        for t in range(rb - ra):
+            row = rrow[ra + t]
+            w = (b - a) + t
+            u[w, 0] = -unit[row, 0]
+            u[w, 1] = -unit[row, 1]
+            u[w, 2] = -unit[row, 2]
+            d[w] = offset[row]
+        vol[i] = _halfspace_cell(u, d, tol)
+    return vol
+
+
+@njit(**JIT)
+def _halfspace_cell(u, d, tol):
+    """Volume of one cell {x : x·u_m ≤ d_m} (see :func:`halfspace_volumes`); nan if degenerate."""
+    m = u.shape[0]
+    if m < 4:
+        return np.nan
+    skip = np.zeros(m, dtype=np.bool_)
+    for p in range(m):
+        for q in range(p):
+            if (not skip[q] and abs(u[p, 0] - u[q, 0]) < 1e-12 and abs(u[p, 1] - u[q, 1]) < 1e-12
+                    and abs(u[p, 2] - u[q, 2]) < 1e-12 and abs(d[p] - d[q]) < tol):
+                skip[p] = True
+                break
+    nmax = m * (m - 1) * (m - 2) // 6
+    verts = np.empty((nmax, 3))
+    nv = 0
+    for p in range(m):
+        if skip[p]:
+            continue
+        for q in range(p + 1, m):
+            if skip[q]:
+                continue
+            # c = u_p × u_q
+            c0 = u[p, 1] * u[q, 2] - u[p, 2] * u[q, 1]
+            c1 = u[p, 2] * u[q, 0] - u[p, 0] * u[q, 2]
+            c2 = u[p, 0] * u[q, 1] - u[p, 1] * u[q, 0]
+            for r in range(q + 1, m):
+                if skip[r]:
+                    continue
+                det = c0 * u[r, 0] + c1 * u[r, 1] + c2 * u[r, 2]
+                if abs(det) < 1e-12:
+                    continue
+                # x = (d_p (u_q × u_r) + d_q (u_r × u_p) + d_r (u_p × u_q)) / det
+                x0 = (d[p] * (u[q, 1] * u[r, 2] - u[q, 2] * u[r, 1])
+                      + d[q] * (u[r, 1] * u[p, 2] - u[r, 2] * u[p, 1]) + d[r] * c0) / det
+                x1 = (d[p] * (u[q, 2] * u[r, 0] - u[q, 0] * u[r, 2])
+                      + d[q] * (u[r, 2] * u[p, 0] - u[r, 0] * u[p, 2]) + d[r] * c1) / det
+                x2 = (d[p] * (u[q, 0] * u[r, 1] - u[q, 1] * u[r, 0])
+                      + d[q] * (u[r, 0] * u[p, 1] - u[r, 1] * u[p, 0]) + d[r] * c2) / det
+                inside = True
+                for s in range(m):
+                    if x0 * u[s, 0] + x1 * u[s, 1] + x2 * u[s, 2] > d[s] + tol:
+                        inside = False
+                        break
+                if inside:
+                    verts[nv, 0] = x0
+                    verts[nv, 1] = x1
+                    verts[nv, 2] = x2
+                    nv += 1
+    if nv < 4:
+        return np.nan
+    total = 0.0
+    idx = np.empty(nv, dtype=np.int64)
+    ang = np.empty(nv)
+    for p in range(m):
+        if skip[p]:
+            continue
+        k = 0
+        cx = cy = cz = 0.0
+        for v in range(nv):
+            h = verts[v, 0] * u[p, 0] + verts[v, 1] * u[p, 1] + verts[v, 2] * u[p, 2] - d[p]
+            if abs(h) <= tol:
+                idx[k] = v
+                cx += verts[v, 0]
+                cy += verts[v, 1]
+                cz += verts[v, 2]
+                k += 1
+        if k < 3:
+            continue
+        cx /= k
+        cy /= k
+        cz /= k
+        # in-plane basis e1 ⟂ u, e2 = u × e1
+        if abs(u[p, 0]) < 0.9:
+            t0, t1, t2 = 1.0, 0.0, 0.0
+        else:
+            t0, t1, t2 = 0.0, 1.0, 0.0
+        e0 = t1 * u[p, 2] - t2 * u[p, 1]
+        e1 = t2 * u[p, 0] - t0 * u[p, 2]
+        e2 = t0 * u[p, 1] - t1 * u[p, 0]
+        en = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        e0 /= en
+        e1 /= en
+        e2 /= en
+        f0 = u[p, 1] * e2 - u[p, 2] * e1
+        f1 = u[p, 2] * e0 - u[p, 0] * e2
+        f2 = u[p, 0] * e1 - u[p, 1] * e0
+        for t in range(k):
+            v = idx[t]
+            dx = verts[v, 0] - cx
+            dy = verts[v, 1] - cy
+            dz = verts[v, 2] - cz
+            ang[t] = np.arctan2(dx * f0 + dy * f1 + dz * f2, dx * e0 + dy * e1 + dz * e2)
+        order = np.argsort(ang[:k])
+        area2 = 0.0
+        for t in range(k):
+            v = idx[order[t]]
+            w = idx[order[(t + 1) % k]]
+            ax = verts[v, 0] - cx
+            ay = verts[v, 1] - cy
+            az = verts[v, 2] - cz
+            bx = verts[w, 0] - cx
+            by = verts[w, 1] - cy
+            bz = verts[w, 2] - cz
+            area2 += ((ay * bz - az * by) * u[p, 0] + (az * bx - ax * bz) * u[p, 1]
+                      + (ax * by - ay * bx) * u[p, 2])
+        total += d[p] * 0.5 * abs(area2) / 3.0
+    return total
+
+
+@njit(**JIT_PAR)
+def face_vectors(pos, box, i, j, vec, scale):
+    """float64 image vectors of freud's faces: ``d0 + L·rint((scale·v − d0)/L)``, ``d0 = x_j − x_i``.
+
+    Parameters
+    ----------
+    pos : float64 (N, 3)
+        Centres (length unit).
+    box : float64 (3,)
+    i, j : int64 (M,)
+        Face pairs.
+    vec : (M, 3), float32 or float64
+        freud's vectors from i to the image of j, in freud's units.
+    scale : float
+        freud's length unit in the packing's (ℓ of ``compare.voronoi._freud_box_points``).
+
+    Returns
+    -------
+    float64 (M, 3)
+        The vector from x_i to the same periodic image of x_j, from the float64 positions
+        (the same operations as the numpy expression it replaces, so the same bits).
+    """
+    m = i.shape[0]
+    out = np.empty((m, 3))
+    for t in prange(m):
+        for c in range(3):
+            d0 = pos[j[t], c] - pos[i[t], c]
+            v = np.float64(vec[t, c]) * scale
+            out[t, c] = d0 + box[c] * np.rint((v - d0) / box[c])
+    return out
+
+
+@njit(**JIT)
+def csr_order(n, keys):
+    """Stable counting sort of row keys: ``start`` (n + 1,) and ``perm`` (M,) with keys[perm] sorted.
+
+    ``perm`` equals ``np.argsort(keys, kind="stable")``.
+    """
+    m = keys.shape[0]
+    start = np.zeros(n + 1, dtype=np.int64)
+    for t in range(m):
+        start[keys[t] + 1] += 1
+    for a in range(n):
+        start[a + 1] += start[a]
+    nxt = start[:n].copy()
+    perm = np.empty(m, dtype=np.int64)
+    for t in range(m):
+        w = nxt[keys[t]]
+        nxt[keys[t]] = w + 1
+        perm[w] = t
+    return start, perm
+
+
+@njit(**JIT_PAR)
+def plane_rows(vec, perm):
+    """Unit normals and bisector offsets of the rows ``vec[perm]``: û = v/|v|, d = |v|/2.
+
+    |v| = sqrt((x² + z²) + y²), the order of numpy's ``einsum("ij,ij->i")`` on this
+    path, so the bits equal those of ``vec / dist[:, None]`` and ``0.5 * dist``.
+    """
+    m = perm.shape[0]
+    unit = np.empty((m, 3))
+    offset = np.empty(m)
+    for r in prange(m):
+        t = perm[r]
+        x, y, z = vec[t, 0], vec[t, 1], vec[t, 2]
+        dist = np.sqrt((x * x + z * z) + y * y)
+        unit[r, 0] = x / dist
+        unit[r, 1] = y / dist
+        unit[r, 2] = z / dist
+        offset[r] = 0.5 * dist
+    return unit, offset

@@ -18,6 +18,7 @@ import numpy as np
 from . import theory
 from ._checks import as_packing, check_distinct, check_positive
 from ._progress import Progress
+from ._threads import threaded
 from .coordination import Coordination, force_contacts
 from .gz import GZ
 
@@ -32,12 +33,18 @@ class NoContactsWarning(UserWarning):
 ROW_KEYS = ("file", "N", "phi", "polydispersity", "Z", "Z_source", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "Z_forces", "z",
             "n_rattlers", "ws_mean", "ws_theory", "vvor_mean", "vvor_reduced_mean", "vquad_rel_err",
             "k_gamma", "mu", "protocol", "X_estimate", "phi_theory_z", "dr", "contact_tol", "h_z")
+#: Keys of the row that always hold a float (NaN or ±inf when undefined, never None).  In a row
+#: read back from JSON, where NaN and ±inf may have become null (a sweep index), null there means NaN.
+FLOAT_KEYS = ("phi", "polydispersity", "Z", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "z", "ws_mean", "ws_theory",
+              "vvor_mean", "vvor_reduced_mean", "vquad_rel_err", "k_gamma", "X_estimate", "phi_theory_z",
+              "dr", "contact_tol", "h_z")
 
 
+@threaded
 def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: float = 1.2,
             n_directions: int = 400, min_contacts: int = 4, force_tol: float = 0.0,
             h_z: float = theory.H_Z_DEFAULT, seed: int | None = 0, progress: bool = True,
-            details: bool = False):
+            details: bool = False, threads: int | None = None):
     """Measure one packing.
 
     Parameters
@@ -63,6 +70,9 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
         Progress lines on stderr for long analyses.
     details : bool
         Also return the arrays behind the row (for reports).
+    threads : int or None
+        Threads of the parallel stages (numba kernels, freud); None: every core of the
+        process's affinity.  The results are the same bits for any number.
 
     Returns
     -------
@@ -112,28 +122,28 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     timings = {}
 
     t = time.perf_counter()
-    from hardpack import near_pairs
+    from .gz import scan_pairs
     reach = max(dr_max, dr, contact_tol) + contact_tol
+    gz = GZ(dr_max=dr_max, contact_tol=contact_tol)
+    grid = np.linspace(0.0, gz.dr_max, gz.n_points)          # GZ's own grid, the same call
     try:
-        i, j, gap, _ = near_pairs(p.positions, p.radii, p.box, reach, relative=True)
+        # one parallel pass: gaps counted into the grid, only the near pairs kept (docs/analysis.md)
+        scan = scan_pairs(p.positions, p.radii, p.box, reach, max(dr, contact_tol), grid + contact_tol, grid - 1.0)
     except ValueError as exc:
         raise ValueError(f"dr_max: {exc} (g_z up to dr_max={dr_max} needs a box wider than "
                          f"2(1 + dr_max) contact distances; pass a smaller dr_max)") from None
-    order = np.argsort(gap, kind="stable")
-    sg = gap[order]
-    gz = GZ(dr_max=dr_max, contact_tol=contact_tol).compute(p, gaps=sg)
+    gz.compute(p, counts=(scan.hi, scan.lo))
     timings["gz"] = time.perf_counter() - t
     prog.say("g_z done")
 
     t = time.perf_counter()
-    near = gap <= max(dr, contact_tol)
-    coord.compute(p, pairs=(i[near], j[near], gap[near]))
+    coord.compute(p, pairs=(scan.i, scan.j, scan.gap))
     timings["rattlers"] = time.perf_counter() - t
     prog.say("coordination done")
     notes = []
     if coord.n_rattlers == p.n:
-        notes.append(_no_contacts_message(name, coord, sg, contact_tol, min_contacts))
-        warnings.warn(notes[-1], NoContactsWarning, stacklevel=2)
+        notes.append(_no_contacts_message(name, coord, scan.n_pairs, scan.min_gap, contact_tol, min_contacts))
+        warnings.warn(notes[-1], NoContactsWarning, stacklevel=3)   # past the @threaded wrapper
 
     t = time.perf_counter()
     prog.say("Voronoi cells (freud) ...")
@@ -188,16 +198,15 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     return row
 
 
-def _no_contacts_message(name, coord, sorted_gaps, contact_tol, min_contacts) -> str:
+def _no_contacts_message(name, coord, n_pairs, smallest, contact_tol, min_contacts) -> str:
     """Why every sphere of a packing came out a rattler, and what to change."""
     where = f"{Path(name).name}: " if name else ""
     if coord.Z_source == "forces":
         return (f"{where}every sphere is a rattler: no sphere has {min_contacts} force-carrying contacts in the "
                 "file's contact table, so Z is undefined; is the packing relaxed under a load?")
-    if sorted_gaps.size == 0:
+    if n_pairs == 0:
         return (f"{where}every sphere is a rattler and no two spheres are within the g_z range: no contact "
                 f"at the contact tolerance {contact_tol:g}, so Z is undefined")
-    smallest = float(sorted_gaps[0])
     tip = (f"if the stored radii are smaller than the contact radii (as in some other codes' files), rescale them, "
            f"or count such gaps as contacts with --contact-tol {_round_up(smallest * 1.01)}"
            if smallest > contact_tol else "lower --min-contacts or check the contact tolerance")

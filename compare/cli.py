@@ -15,7 +15,9 @@ def _common(p):
     p.add_argument("--dr", type=float, default=0.04,
                    help="Δr of the geometrical coordination z = g_z(Δr), Eq. (dgz) (default 0.04)")
     p.add_argument("--contact-tol", type=float, default=1e-6,
-                   help="relative gap counted as a hard-sphere contact (default 1e-6)")
+                   help="relative gap (r_ij - σ_ij)/σ_ij up to which two spheres count as touching, for Z "
+                        "without a contact table, g_z(0) and the rattlers (default 1e-6; `coordinon info` "
+                        "counts contacts at 1e-9, its Z_gap1e-9)")
     p.add_argument("--directions", type=int, default=400,
                    help="quadrature directions for Eq. (vor1) (default 400, ~0.1%% error per cell)")
     p.add_argument("--min-contacts", type=int, default=4, help="rattler rule (default 4)")
@@ -47,21 +49,34 @@ def _cmd_analyze(args) -> int:
     _warn_to_stderr("analyze")
     rows = []
     for path in args.files:
-        row = analyze(path, **_kwargs(args))
+        row = analyze(path, **_kwargs(args), threads=args.threads)
         rows.append(row)
         if args.json:
             print(json.dumps(json_safe(row), allow_nan=False), flush=True)
     if not args.json:
         print(format_table(rows))
+        print(_settings_line(args))
     return 0
+
+
+def _settings_line(args) -> str:
+    """What the table counted: the contact tolerance and Δr, said under every table."""
+    return (f"contacts: relative gap <= {args.contact_tol:g} (--contact-tol; Z from the forces where the file "
+            f"has a contact table), z = g_z({args.dr:g}), rattlers: fewer than {args.min_contacts} contacts "
+            "with non-rattlers")
 
 
 def register_analyze(sub) -> None:
     p = sub.add_parser("analyze", help="measure Z, z, rattlers, Voronoi volumes, <w^s>, X (one row per file)",
-                       description="Measure packings against the theory of random packings (Song, Wang, Makse).")
+                       description="Measure packings against the theory of random packings (Song, Wang, Makse). "
+                                   "Two spheres touch when their relative gap is at most --contact-tol "
+                                   "(1e-6 by default); the table ends with the settings it used.")
     p.add_argument("files", nargs="+", help="packing files (.h5, .extxyz, .xyzd)")
     p.add_argument("--json", action="store_true",
                    help="one JSON object per line and file instead of a table (nan → null, inf → \"inf\")")
+    p.add_argument("--threads", type=int, default=None,
+                   help="threads of the parallel stages (default: every core this process may use); "
+                        "results do not depend on it")
     _common(p)
     p.set_defaults(func=_cmd_analyze)
 

@@ -28,6 +28,9 @@ touch only to within a small gap set by the final pressure.
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import numpy as np
 
 from ._checks import check_positive, need
@@ -38,6 +41,121 @@ def _pair_gaps(packing, max_gap):
 
     i, j, gap, _ = near_pairs(packing.positions, packing.radii, packing.box, max_gap, relative=True)
     return i, j, gap
+
+
+class PairScan(NamedTuple):
+    """Result of :func:`scan_pairs` (arrays in the units of the relative gap)."""
+
+    hi: np.ndarray        #: int64 (K,): pairs with h ≤ thr_hi[k]
+    lo: np.ndarray        #: int64 (K,): pairs with h < thr_lo[k]
+    i: np.ndarray         #: int64 (M,): near pairs, i < j, sorted by (i, j)
+    j: np.ndarray         #: int64 (M,)
+    gap: np.ndarray       #: float64 (M,): their relative gaps
+    n_pairs: int          #: pairs with h ≤ max_gap
+    min_gap: float        #: smallest relative gap of all pairs (inf if none)
+
+
+#: Fixed number of work chunks of the pair scan (results do not depend on the thread count).
+SCAN_CHUNKS = 256
+
+
+def scan_pairs(positions, radii, box, max_gap: float, near_gap: float, thr_hi, thr_lo) -> PairScan:
+    """Count all pairs with relative gap ≤ ``max_gap`` into a g_z grid; return the near pairs.
+
+    One parallel cell-list pass (numba kernel :func:`compare._kernels_pairs.scan_cells`)
+    replaces :func:`hardpack.near_pairs` + sorting when only counts per Δr are needed:
+    the gaps are never stored, the pairs with h_ij ≤ ``near_gap`` are.  The gap of each
+    pair is computed with the same floating-point operations as ``hardpack.near_pairs``
+    (relative gap h_ij = (r_ij − σ_ij)/σ_ij), so ``hi``/``lo`` equal
+    ``np.searchsorted(sorted_gaps, thr_hi, "right")`` / ``(…, thr_lo, "left")`` and the
+    near pairs equal ``near_pairs(…, near_gap)`` element for element.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 3)
+        Centres, wrapped into ``[0, L)``.
+    radii : ndarray, shape (N,)
+    box : ndarray, shape (3,)
+    max_gap : float
+        Largest relative gap counted.
+    near_gap : float
+        Largest relative gap of the returned pairs (≤ max_gap).
+    thr_hi, thr_lo : array_like, shape (K,)
+        Non-decreasing thresholds (for g_z: ``dr + contact_tol`` and ``dr − 1``).
+
+    Returns
+    -------
+    PairScan
+
+    Raises
+    ------
+    ValueError
+        If a box length is not more than twice the search radius 2 R_max (1 + max_gap)
+        (the message of ``hardpack.near_pairs``), or a threshold array is not non-decreasing.
+    """
+    from ._kernels_pairs import order_pairs, scan_cells
+
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    radii = np.ascontiguousarray(radii, dtype=np.float64)
+    box = np.ascontiguousarray(box, dtype=np.float64)
+    thr_hi = np.ascontiguousarray(thr_hi, dtype=np.float64)
+    thr_lo = np.ascontiguousarray(thr_lo, dtype=np.float64)
+    if positions.ndim != 2 or positions.shape[1] != 3 or radii.shape != (positions.shape[0],) or box.shape != (3,):
+        raise ValueError(f"scan_pairs: expected positions (N, 3), radii (N,), box (3,), got "
+                         f"{positions.shape}, {radii.shape}, {box.shape}")
+    if thr_hi.ndim != 1 or thr_hi.shape != thr_lo.shape:
+        raise ValueError(f"scan_pairs: thr_hi and thr_lo must be 1-d of one length, got {thr_hi.shape}, {thr_lo.shape}")
+    if np.any(np.diff(thr_hi) < 0) or np.any(np.diff(thr_lo) < 0):
+        raise ValueError("scan_pairs: thr_hi and thr_lo must be non-decreasing")
+    if near_gap > max_gap:
+        raise ValueError(f"scan_pairs: near_gap={near_gap} exceeds max_gap={max_gap}")
+    n = positions.shape[0]
+    k = thr_hi.shape[0]
+    none = np.zeros(0, np.int64)
+    if n < 2:
+        return PairScan(np.zeros(k, np.int64), np.zeros(k, np.int64), none, none.copy(), np.zeros(0), 0, math.inf)
+    reach = max(2.0 * float(radii.max()) * (1.0 + max_gap), 0.0)
+    if reach * 2.0 >= box.min():
+        raise ValueError(f"near_pairs: search radius {reach:.4g} is more than half the smallest box length "
+                         f"{box.min():.4g}; use a larger box (more particles) or a smaller max_gap")
+    side = reach * (1.0 + 1e-9)
+    cap = max(1, int(math.ceil(2.0 * n ** (1.0 / 3.0))))
+    ncell = np.array([max(1, min(cap, int(L // side))) if side > 0 else cap for L in box], dtype=np.int64)
+    cidx = np.minimum((positions * (ncell / box)).astype(np.int64), ncell - 1)
+    cid = (cidx[:, 0] * ncell[1] + cidx[:, 1]) * ncell[2] + cidx[:, 2]
+    orig = np.argsort(cid, kind="stable")
+    cell = cid[orig]
+    cstart = np.zeros(int(ncell.prod()) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cell, minlength=cstart.size - 1), out=cstart[1:])
+    pos = positions[orig]
+    rad = radii[orig]
+    chunks = min(n, SCAN_CHUNKS)
+    bounds = (np.arange(chunks + 1, dtype=np.int64) * n) // chunks
+    reach2 = (reach * (1.0 + 1e-9)) ** 2
+    args = (pos, rad, orig, cell, cstart, ncell, box, reach2, float(max_gap), float(near_gap), thr_hi, thr_lo, bounds)
+    empty_i, empty_g = np.zeros(0, np.int64), np.zeros(0)
+    hist_hi, hist_lo, n_near, n_pairs, min_gap = scan_cells(*args, False, np.zeros(n + 1, np.int64),
+                                                            empty_i, empty_i, empty_g)
+    near_start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(n_near, out=near_start[1:])
+    m = int(near_start[-1])
+    pi, pj, pg = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m)
+    if m:
+        near_reach2 = (max(2.0 * float(radii.max()) * (1.0 + near_gap), 0.0) * (1.0 + 1e-9)) ** 2
+        scan_cells(*args[:7], min(reach2, near_reach2), *args[8:], True, near_start, pi, pj, pg)
+    i, j, g = order_pairs(n, pi, pj, pg)
+    hi = np.cumsum(hist_hi.sum(axis=0))[:k]
+    lo = np.cumsum(hist_lo.sum(axis=0))[:k]
+    return PairScan(hi, lo, i, j, g, int(n_pairs.sum()), float(min_gap.min()))
+
+
+def gz_from_counts(hi, lo, n: int, dr):
+    """Eq. (dgz) from pair counts: ``hi[k]`` pairs with h ≤ dr_k + contact_tol, ``lo[k]`` with h < dr_k − 1.
+
+    The same arithmetic as :func:`gz_from_gaps` (which takes the counts from sorted gaps).
+    """
+    dr = np.asarray(dr, dtype=np.float64)
+    return 2.0 * (hi - lo) / n / (1.0 + 2.0 * dr) ** 2
 
 
 def gz_from_gaps(gaps, n: int, dr, contact_tol: float = 0.0):
@@ -63,7 +181,7 @@ def gz_from_gaps(gaps, n: int, dr, contact_tol: float = 0.0):
     dr = np.asarray(dr, dtype=np.float64)
     hi = np.searchsorted(gaps, dr + contact_tol, side="right")
     lo = np.searchsorted(gaps, dr - 1.0, side="left")
-    return 2.0 * (hi - lo) / n / (1.0 + 2.0 * dr) ** 2
+    return gz_from_counts(hi, lo, n, dr)
 
 
 class GZ:
@@ -97,7 +215,7 @@ class GZ:
     def __repr__(self) -> str:
         return f"GZ(dr_max={self.dr_max!r}, n_points={self.n_points}, contact_tol={self.contact_tol!r})"
 
-    def compute(self, packing, gaps=None) -> "GZ":
+    def compute(self, packing, gaps=None, counts=None) -> "GZ":
         """Compute g_z on the grid.
 
         Parameters
@@ -106,13 +224,27 @@ class GZ:
         gaps : ndarray, optional
             Sorted relative gaps of all pairs up to at least ``dr_max + contact_tol``
             (to share one neighbour search with other measurements).
+        counts : tuple (hi, lo) of int64 (n_points,), optional
+            Instead of ``gaps``: the pair counts of :func:`scan_pairs` on this grid
+            (thresholds ``dr + contact_tol`` and ``dr − 1``); :meth:`at` then
+            recomputes the gaps when first asked.
         """
+        self._dr = np.linspace(0.0, self.dr_max, self.n_points)
+        self._n = packing.n
+        if counts is not None:
+            if gaps is not None:
+                raise ValueError("GZ.compute: pass gaps or counts, not both")
+            hi, lo = counts
+            if np.shape(hi) != self._dr.shape or np.shape(lo) != self._dr.shape:
+                raise ValueError(f"counts: expected two arrays of shape ({self.n_points},), "
+                                 f"got {np.shape(hi)} and {np.shape(lo)}")
+            self._gaps, self._packing = None, packing
+            self._gz = gz_from_counts(hi, lo, packing.n, self._dr)
+            return self
         if gaps is None:
             _, _, gaps = _pair_gaps(packing, self.dr_max + self.contact_tol)
             gaps = np.sort(gaps)
-        self._n = packing.n
         self._gaps = gaps
-        self._dr = np.linspace(0.0, self.dr_max, self.n_points)
         self._gz = gz_from_gaps(gaps, packing.n, self._dr, self.contact_tol)
         return self
 
@@ -125,5 +257,8 @@ class GZ:
         d = np.asarray(dr, dtype=np.float64)
         if np.any(d < 0) or np.any(d > self.dr_max):
             raise ValueError(f"dr: must lie in [0, dr_max={self.dr_max}], got {dr!r}")
+        if self._gaps is None:          # computed from counts: the sorted gaps once, on demand
+            self._gaps = np.sort(_pair_gaps(self._packing, self.dr_max + self.contact_tol)[2])
+            self._packing = None
         out = gz_from_gaps(self._gaps, self._n, d, self.contact_tol)
         return float(out) if out.ndim == 0 else out

@@ -1,7 +1,8 @@
 """A self-contained HTML report with PNG figures (matplotlib Agg, pyvista off-screen).
 
-``write_report(inputs, outdir)`` analyses every packing (:func:`compare.analyze.analyze`)
-and writes into ``outdir``:
+``write_report(inputs, outdir)`` analyses every packing (:func:`compare.analyze.analyze`;
+with ``rows=`` it takes those rows instead, e.g. a sweep's index, and computes only the
+g_z curves and Voronoi volumes the figures draw) and writes into ``outdir``:
 
 - ``phase_diagram.png`` — the triangle (RCP line, RLP line, G-line), iso-compactivity
   lines of Eq. (partition) and the measured (Z, φ) coloured by μ;
@@ -20,6 +21,7 @@ Every file is written atomically.
 from __future__ import annotations
 
 import html
+import inspect
 import json
 import math
 from pathlib import Path
@@ -32,6 +34,8 @@ from .analyze import ROW_KEYS, analyze, json_safe
 
 #: Iso-compactivity lines drawn in the phase diagram (units of V_g).
 ISO_X = (0.002, 0.005, 0.01, 0.02, 0.05, math.inf)
+#: Packings drawn in the Voronoi-volume histogram (the first ones given).
+HIST_MAX = 6
 
 
 def _figure(w=6.0, h=4.5):
@@ -166,7 +170,7 @@ def plot_voronoi_hist(vols, path):
 
     fig = _figure()
     ax = fig.add_subplot()
-    for label, v in vols[:6]:
+    for label, v in vols[:HIST_MAX]:
         fit = kgamma_fit(v)
         counts, edges, _ = ax.hist(v, bins=60, density=True, histtype="step", label=f"{label}")
         x = np.linspace(edges[0], edges[-1], 300)
@@ -200,8 +204,73 @@ def _label(row, k):
     return name
 
 
-def write_report(inputs, outdir, *, snapshots: bool = True, max_snapshots: int = 4, progress: bool = True,
-                 h_z: float = theory.H_Z_DEFAULT, snapshot_size=(600, 600), **analyze_kwargs):
+def _analyze_default(name: str):
+    """The default of a keyword argument of :func:`compare.analyze.analyze` (``dr_max``, ...)."""
+    from .analyze import analyze as analyze_fn
+
+    return inspect.signature(analyze_fn).parameters[name].default
+
+
+def _figure_arrays(inputs, rows, n_snapshots: int, progress: bool, analyze_kwargs: dict, prog):
+    """g_z curves (every input), Voronoi volumes (the first :data:`HIST_MAX`) and the packings of
+    the snapshots, for packings whose rows are known: the same arrays :func:`analyze` computes,
+    without the rest of the analysis (coordination, rattlers, Eq. (vor1) quadrature)."""
+    from ._checks import as_packing
+    from .gz import GZ
+    from .voronoi import Voronoi
+
+    dr_max = analyze_kwargs.get("dr_max", _analyze_default("dr_max"))
+    contact_tol = analyze_kwargs.get("contact_tol", _analyze_default("contact_tol"))
+    curves, vols, packings = [], [], []
+    for k, (item, row) in enumerate(zip(inputs, rows)):
+        p = as_packing(item)
+        label = _label(row, k)
+        gz = GZ(dr_max=dr_max, contact_tol=contact_tol).compute(p)
+        curves.append((label, row.get("protocol"), gz.dr, gz.gz))
+        if k < HIST_MAX:
+            vols.append((label, Voronoi(progress=progress).compute(p).reduced_volumes))
+        if k < n_snapshots:
+            packings.append(p)
+        prog.say(f"g_z and Voronoi volumes {k + 1}/{len(inputs)}", force=True)
+    return curves, vols, packings
+
+
+def _html_page(rows, figs, snap_html, h_z: float) -> str:
+    """The text of ``index.html``: the settings, the table of rows, the figures and the snapshots."""
+    table_keys = [k for k in ROW_KEYS if k not in ("dr", "contact_tol", "h_z")]
+    head = "".join(f"<th>{html.escape(k)}</th>" for k in table_keys)
+    body = []
+    for r in rows:
+        cells = []
+        for key in table_keys:
+            v = r.get(key)
+            if key == "file":
+                v = Path(str(v)).name if v else "-"
+            cells.append(f"<td>{html.escape(f'{v:.5g}' if isinstance(v, float) else ('-' if v is None else str(v)))}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    fig_html = "\n".join(f"<section><h2>{html.escape(t)}</h2><img src='{f}' alt='{html.escape(t)}'>"
+                         f"<p>{html.escape(c)}</p></section>" for t, f, c in figs)
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>coordinon report</title>
+<style>body{{font-family:sans-serif;max-width:1200px;margin:auto}} img{{max-width:100%}}
+table{{border-collapse:collapse;font-size:12px}} td,th{{border:1px solid #ccc;padding:2px 4px}}
+.warn{{color:#a00}}</style></head><body>
+<h1>coordinon report: {len(rows)} packing(s)</h1>
+<p>Theory: Song, Wang &amp; Makse, "Theory of random packings". φ_RCP = {theory.PHI_RCP:.6f},
+φ_RLP = {theory.PHI_RLP:.6f}. Settings: Δr = {rows[0]['dr']:g}, contact tolerance = {rows[0]['contact_tol']:g}
+(relative gap), h_z = {h_z:g}.</p>
+<h2>Table</h2><table><tr>{head}</tr>
+{''.join(body)}
+</table>
+{fig_html}
+<section><h2>Snapshots</h2>{''.join(snap_html) or '<p>none</p>'}</section>
+</body></html>
+"""
+
+
+def write_report(inputs, outdir, *, rows=None, snapshots: bool = True, max_snapshots: int = 4,
+                 progress: bool = True, h_z: float = theory.H_Z_DEFAULT, snapshot_size=(600, 600),
+                 **analyze_kwargs):
     """Analyse packings and write ``outdir/index.html`` with figures.
 
     Parameters
@@ -209,6 +278,12 @@ def write_report(inputs, outdir, *, snapshots: bool = True, max_snapshots: int =
     inputs : sequence of hardpack.Packing or paths
     outdir : str or os.PathLike
         Created if missing.
+    rows : sequence of dict, optional
+        The :func:`compare.analyze.analyze` rows of ``inputs`` (one per input, same
+        order, made with the same ``analyze_kwargs`` and ``h_z``), e.g. from a sweep
+        index.  The packings are then not analysed again: only the g_z curves (every
+        input) and the Voronoi volumes (the first :data:`HIST_MAX`) the figures draw
+        are computed, and the packings of the snapshots read.
     snapshots : bool
         Render pyvista snapshots of the first ``max_snapshots`` packings.  If
         rendering cannot start the report says why (the system library
@@ -230,15 +305,22 @@ def write_report(inputs, outdir, *, snapshots: bool = True, max_snapshots: int =
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     prog = Progress("report", enabled=progress)
-    rows, curves, vols, packings = [], [], [], []
-    for k, item in enumerate(inputs):
-        row, det = analyze(item, details=True, progress=progress, h_z=h_z, **analyze_kwargs)
-        rows.append(row)
-        label = _label(row, k)
-        curves.append((label, row.get("protocol"), det["gz"].dr, det["gz"].gz))
-        vols.append((label, det["voronoi"].reduced_volumes))
-        packings.append(det["packing"])
-        prog.say(f"analysed {k + 1}/{len(inputs)}", force=True)
+    if rows is not None:
+        rows = [dict(r) for r in rows]
+        if len(rows) != len(inputs):
+            raise ValueError(f"rows: {len(rows)} rows for {len(inputs)} inputs; give one row per input")
+        curves, vols, packings = _figure_arrays(inputs, rows, max_snapshots if snapshots else 0, progress,
+                                                analyze_kwargs, prog)
+    else:
+        rows, curves, vols, packings = [], [], [], []
+        for k, item in enumerate(inputs):
+            row, det = analyze(item, details=True, progress=progress, h_z=h_z, **analyze_kwargs)
+            rows.append(row)
+            label = _label(row, k)
+            curves.append((label, row.get("protocol"), det["gz"].dr, det["gz"].gz))
+            vols.append((label, det["voronoi"].reduced_volumes))
+            packings.append(det["packing"])
+            prog.say(f"analysed {k + 1}/{len(inputs)}", force=True)
     figs = [
         ("Phase diagram", plot_phase_diagram(rows, outdir / "phase_diagram.png", h_z),
          "RCP line, RLP line and G-line bound the theory's triangle; coloured lines are iso-compactivity "
@@ -268,35 +350,7 @@ def write_report(inputs, outdir, *, snapshots: bool = True, max_snapshots: int =
                              f"{html.escape(_label(rows[k], k))}: spheres coloured by contacts Z_i, "
                              "rattlers grey, force chains as tubes ∝ |F| (relaxed packings).</figcaption></figure>")
             prog.say(f"snapshot {k + 1}")
-    table_keys = [k for k in ROW_KEYS if k not in ("dr", "contact_tol", "h_z")]
-    head = "".join(f"<th>{html.escape(k)}</th>" for k in table_keys)
-    body = []
-    for r in rows:
-        cells = []
-        for key in table_keys:
-            v = r.get(key)
-            if key == "file":
-                v = Path(str(v)).name if v else "-"
-            cells.append(f"<td>{html.escape(f'{v:.5g}' if isinstance(v, float) else ('-' if v is None else str(v)))}</td>")
-        body.append("<tr>" + "".join(cells) + "</tr>")
-    fig_html = "\n".join(f"<section><h2>{html.escape(t)}</h2><img src='{f}' alt='{html.escape(t)}'>"
-                         f"<p>{html.escape(c)}</p></section>" for t, f, c in figs)
-    doc = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>coordinon report</title>
-<style>body{{font-family:sans-serif;max-width:1200px;margin:auto}} img{{max-width:100%}}
-table{{border-collapse:collapse;font-size:12px}} td,th{{border:1px solid #ccc;padding:2px 4px}}
-.warn{{color:#a00}}</style></head><body>
-<h1>coordinon report: {len(rows)} packing(s)</h1>
-<p>Theory: Song, Wang &amp; Makse, "Theory of random packings". φ_RCP = {theory.PHI_RCP:.6f},
-φ_RLP = {theory.PHI_RLP:.6f}. Settings: Δr = {rows[0]['dr']:g}, contact tolerance = {rows[0]['contact_tol']:g}
-(relative gap), h_z = {h_z:g}.</p>
-<h2>Table</h2><table><tr>{head}</tr>
-{''.join(body)}
-</table>
-{fig_html}
-<section><h2>Snapshots</h2>{''.join(snap_html) or '<p>none</p>'}</section>
-</body></html>
-"""
+    doc = _html_page(rows, figs, snap_html, h_z)
     index = outdir / "index.html"
     with atomic_path(index, suffix=".html") as tmp:
         Path(tmp).write_text(doc, encoding="utf-8")

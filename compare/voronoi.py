@@ -33,7 +33,8 @@ import math
 import numpy as np
 
 from ._checks import check_distinct, check_positive, need
-from ._kernels_voronoi import cell_volumes, halfspace_volumes, ray_lengths
+from ._kernels_voronoi import (cell_volumes, csr_order, face_vectors, halfspace_volumes_both, plane_rows,
+                               ray_lengths)
 
 def _dodecahedron_ratio() -> float:
     # Regular dodecahedron with inradius 1: r_in = (a/2) sqrt((25 + 11√5)/10), V = (15 + 7√5)/4 a³.
@@ -151,23 +152,28 @@ class Voronoi:
         nl = vor.nlist
         i = np.array(nl.query_point_indices, dtype=np.int64)
         j = np.array(nl.point_indices, dtype=np.int64)
-        vec = np.array(nl.vectors, dtype=np.float64) * ell
         # float64 image vectors: the same periodic image as freud's, from float64 positions
-        d0 = packing.positions[j] - packing.positions[i]
-        vec = d0 + packing.box * np.round((vec - d0) / packing.box)
+        vec = face_vectors(packing.positions, packing.box, i, j, np.asarray(nl.vectors), ell)
+        self._planes = None
         self._vg = 4.0 / 3.0 * np.pi * packing.radii ** 3
         self._i, self._j, self._vec = i, j, vec
         self._areas = np.array(nl.weights, dtype=np.float64) * ell ** 2
         self._counts = np.bincount(i, minlength=packing.n).astype(np.int64)
         if self.refine:
-            # faces seen from one side only (single-precision inconsistencies): list both sides;
-            # the kernel skips the exact duplicates this creates
-            ii = np.concatenate([i, j])
-            vv = np.concatenate([vec, -vec])
-            start, unit, offset = _csr_from_pairs(packing.n, ii, vv)
+            # faces seen from one side only (single-precision inconsistencies): list both sides
+            # (own rows, then the other cells' rows reversed: the planes of the CSR of the
+            # concatenated lists, in the same order, without storing it); the kernel skips the
+            # exact duplicates this creates
+            start, unit, offset = self._plane_csr()
+            row = np.empty_like(self._perm)
+            row[self._perm] = np.arange(row.size)
+            rstart, rperm = csr_order(packing.n, j)
+            rrow = row[rperm]
+            del row, rperm
             self._volumes = np.empty(packing.n)
-            for a, b, st, m0, m1 in _chunks(start):
-                self._volumes[a:b] = halfspace_volumes(st, unit[m0:m1], offset[m0:m1], 1e-9 * ell)
+            for a, b, _, _, _ in _chunks(start, 100000):
+                self._volumes[a:b] = halfspace_volumes_both(start[a:b + 1], unit, offset, rstart[a:b + 1], rrow,
+                                                            1e-9 * ell)
                 prog.say(f"float64 cells {b}/{packing.n}")
             if not np.all(np.isfinite(self._volumes)):
                 bad = int(np.flatnonzero(~np.isfinite(self._volumes))[0])
@@ -175,6 +181,13 @@ class Voronoi:
         else:
             self._volumes = np.array(vor.volumes, dtype=np.float64) * ell ** 3
         return self
+
+    def _plane_csr(self):
+        """The face planes (start, unit, offset) of :func:`_csr_from_pairs` for this tessellation, cached."""
+        if self._planes is None:
+            start, self._perm = csr_order(self._counts.size, self._i)
+            self._planes = (start, *plane_rows(self._vec, self._perm))
+        return self._planes
 
     volumes = property(lambda self: need(self, "_volumes"), doc="Cell volumes (N,), length³.")
     reduced_volumes = property(lambda self: need(self, "_volumes") / self._vg, doc="W_i / V_g,i (N,).")
@@ -206,14 +219,10 @@ def _chunks(start, size=20000):
 
 
 def _csr_from_pairs(n, i, vec):
-    order = np.argsort(i, kind="stable")
-    i = i[order]
-    vec = vec[order]
-    dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
-    unit = vec / dist[:, None]
-    start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(i, minlength=n), out=start[1:])
-    return start, np.ascontiguousarray(unit), 0.5 * dist
+    """Rows of particle a (stable order): ``start`` (n + 1,), unit vectors (M, 3), bisector offsets |v|/2 (M,)."""
+    start, perm = csr_order(n, np.ascontiguousarray(i, dtype=np.int64))
+    unit, offset = plane_rows(np.ascontiguousarray(vec, dtype=np.float64), perm)
+    return start, unit, offset
 
 
 class VoronoiQuadrature:
@@ -299,8 +308,11 @@ class VoronoiQuadrature:
             neighbours are reused).
         """
         n = packing.n
-        i, vec = self._candidates(packing, voronoi)
-        start, unit, offset = _csr_from_pairs(n, i, vec)
+        if self.neighbors == "voronoi" and voronoi is not None:
+            start, unit, offset = voronoi._plane_csr()      # the planes the refinement used
+        else:
+            i, vec = self._candidates(packing, voronoi)
+            start, unit, offset = _csr_from_pairs(n, i, vec)
         dirs, weights = fibonacci_directions(self.n_directions, self.seed)
         from ._progress import Progress
 

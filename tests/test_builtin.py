@@ -41,7 +41,7 @@ def test_unknown_name_lists_the_builtins():
 
 
 def test_scene_and_sweep_load_by_name():
-    from compare.sweepfile import load_sweep
+    from compare.sweep import load_sweep
     from relax.scene import Scene
 
     scene = Scene.from_toml("rcp-line")

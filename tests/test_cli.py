@@ -9,13 +9,12 @@ import numpy as np
 import hardpack
 from hardpack import Packing
 from hardpack.cli import main
+from helpers import fcc
 
 
-def _fcc(cells=4, a=np.sqrt(2.0)):
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    grid = np.array([[x, y, z] for x in range(cells) for y in range(cells) for z in range(cells)])
-    pos = (grid[:, None, :] + base[None]).reshape(-1, 3) * a
-    return Packing(pos, 0.5, cells * a, info={"seed": 0, "stop_reason": "test"})
+def _fcc(cells=4):
+    """Touching unit spheres (radius 0.5) on the FCC lattice, as a generated file would hold them."""
+    return fcc(cells, np.sqrt(2.0), info={"seed": 0, "stop_reason": "test"})
 
 
 def test_info_reports_phi_and_contacts(tmp_path, capsys):

@@ -10,13 +10,7 @@ from hardpack import Packing, near_pairs
 from hardpack.export import read_xyzd
 from compare import theory
 from compare.analyze import ROW_KEYS, analyze, format_table
-
-
-def fcc(n_cells=4, a=1.0):
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
-    pos = ((g[:, None, :] + base[None]) * a).reshape(-1, 3)
-    return Packing(pos, a / (2.0 * math.sqrt(2.0)), n_cells * a)
+from helpers import fcc
 
 
 def test_fcc_row():
@@ -177,3 +171,21 @@ def test_nan_contact_force_is_an_error_naming_the_contact():
     with pytest.raises(ValueError, match=rf"contact 17 \(particles {i[17]} and {j[17]}\) has a non-finite "
                                          r"normal force .*1 such contact"):
         analyze(q, progress=False)
+
+
+def test_threads_do_not_change_the_row(data_small):
+    # the parallel stages split work into fixed pieces: 1 and 2 threads give the same bits
+    import numba
+
+    p = __import__("hardpack").read(data_small / "ls_n2000_s2.h5")
+    runs = [analyze(p, progress=False, details=True, threads=t) for t in (1, max(2, numba.config.NUMBA_NUM_THREADS))]
+    (a, da), (b, db) = runs
+    assert {k: v for k, v in a.items() if k != "timings"} == {k: v for k, v in b.items() if k != "timings"}
+    assert np.array_equal(da["gz"].gz, db["gz"].gz)
+    assert np.array_equal(da["voronoi"].volumes, db["voronoi"].volumes)
+    assert np.array_equal(da["quadrature"].volumes, db["quadrature"].volumes)
+    assert np.array_equal(da["coordination"].counts, db["coordination"].counts)
+    assert numba.get_num_threads() == numba.config.NUMBA_NUM_THREADS     # restored afterwards
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="threads"):
+            analyze(p, progress=False, threads=bad)

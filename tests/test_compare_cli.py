@@ -1,22 +1,16 @@
 """compare.cli through the ``coordinon`` entry point (analyze, report, render)."""
 
 import json
-import math
 import subprocess
 import sys
 
-import numpy as np
-
-from hardpack import Packing
 from hardpack.cli import main
+from helpers import fcc
 
 
 def fcc_file(tmp_path, n_cells=4):
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
-    pos = (g[:, None, :] + base[None]).reshape(-1, 3)
     path = tmp_path / "fcc.h5"
-    Packing(pos, 1 / (2 * math.sqrt(2)), n_cells).write(path)
+    fcc(n_cells).write(path)
     return path
 
 
@@ -29,7 +23,10 @@ def test_analyze_json_and_table(tmp_path, capsys):
     assert row["X_estimate"] is None and row["k_gamma"] > 1e12   # Z = 12: outside the theory (nan → null)
     assert main(["analyze", str(path), str(path), "--quiet"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith("file") and len(out) == 4
+    assert out[0].startswith("file") and len(out) == 5
+    assert out[-1].startswith("contacts: relative gap <= 1e-06 (--contact-tol")   # the table says its tolerance
+    assert main(["analyze", str(path), "--quiet", "--contact-tol", "1e-3"]) == 0
+    assert "relative gap <= 0.001" in capsys.readouterr().out
 
 
 def test_errors_exit_2(tmp_path, capsys):

@@ -9,13 +9,7 @@ from numpy.testing import assert_allclose
 from hardpack import Packing
 from hardpack.box import minimum_image
 from compare.gz import GZ, gz_from_gaps
-
-
-def fcc(n_cells=4, a=1.0):
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
-    pos = ((g[:, None, :] + base[None]) * a).reshape(-1, 3)
-    return Packing(pos, a / (2.0 * math.sqrt(2.0)), n_cells * a)
+from helpers import fcc
 
 
 def naive_gz_mono(packing, dr):

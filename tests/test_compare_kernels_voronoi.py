@@ -63,3 +63,50 @@ def test_halfspace_volumes_match_qhull(rng):
     assert_allclose(halfspace_volumes(start2, unit2, off2, 1e-9), got, rtol=1e-11)
     # too few planes: flagged
     assert np.isnan(halfspace_volumes(np.array([0, 3]), unit[:3], off[:3], 1e-9)[0])
+
+
+def _planes(rng, n=400):
+    from hardpack import Packing
+    from compare.voronoi import Voronoi
+
+    p = Packing(rng.uniform(0, 7, (n, 3)), 0.3, 7.0)
+    return p, Voronoi(refine=False).compute(p)
+
+
+def test_parallel_kernels_equal_serial_references_bit_for_bit(rng):
+    # the direction-vectorised, parallel quadrature and the two-sided refinement give the same bits
+    # as the serial kernels on the explicit arrays they replace
+    from compare._kernels_voronoi import (csr_order, halfspace_volumes, halfspace_volumes_both,
+                                          naive_cell_volumes, plane_rows)
+    from compare.voronoi import _csr_from_pairs, fibonacci_directions
+
+    p, vor = _planes(rng)
+    i, j, vec = vor.neighbor_i, vor.neighbor_j, vor.neighbor_vectors
+    start, unit, off = _csr_from_pairs(p.n, i, vec)
+    dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+    order = np.argsort(i, kind="stable")
+    assert np.array_equal(unit, vec[order] / dist[order, None]) and np.array_equal(off, 0.5 * dist[order])
+    dirs, w = fibonacci_directions(400, seed=3)
+    for got, ref in zip(cell_volumes(start, unit, off, dirs, w), naive_cell_volumes(start, unit, off, dirs, w)):
+        assert np.array_equal(got, ref)
+    s2, u2, o2 = _csr_from_pairs(p.n, np.concatenate([i, j]), np.concatenate([vec, -vec]))
+    _, perm = csr_order(p.n, i)
+    row = np.empty_like(perm)
+    row[perm] = np.arange(row.size)
+    rstart, rperm = csr_order(p.n, j)
+    assert np.array_equal(rperm, np.argsort(j, kind="stable"))
+    both = halfspace_volumes_both(start, unit, off, rstart, row[rperm], 1e-9)
+    assert np.array_equal(both, halfspace_volumes(s2, u2, o2, 1e-9))
+    assert_allclose(both.sum(), p.volume, rtol=1e-10)
+    assert np.array_equal(plane_rows(vec, perm)[0], unit)
+
+
+def test_face_vectors_match_numpy(rng):
+    from compare._kernels_voronoi import face_vectors
+
+    p, vor = _planes(rng, 200)
+    i, j = vor.neighbor_i, vor.neighbor_j
+    raw = (vor.neighbor_vectors + rng.normal(scale=1e-6, size=vor.neighbor_vectors.shape)).astype(np.float32)
+    d0 = p.positions[j] - p.positions[i]
+    want = d0 + p.box * np.round((np.array(raw, dtype=np.float64) * 1.25 - d0) / p.box)
+    assert np.array_equal(face_vectors(p.positions, p.box, i, j, raw, 1.25), want)

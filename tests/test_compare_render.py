@@ -1,19 +1,12 @@
 """compare.render: off-screen images — sizes, non-empty content, colour ranges (never pixels)."""
 
-import math
 
 import numpy as np
 import pytest
 
 from hardpack import Packing, near_pairs
 from compare import render as rmod
-
-
-def fcc(n_cells=4, a=1.0):
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
-    pos = ((g[:, None, :] + base[None]) * a).reshape(-1, 3)
-    return Packing(pos, a / (2.0 * math.sqrt(2.0)), n_cells * a)
+from helpers import fcc
 
 
 @pytest.fixture(scope="module")

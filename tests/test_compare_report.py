@@ -8,12 +8,11 @@ import pytest
 
 from hardpack import Packing, near_pairs
 from compare.report import write_report
+from helpers import fcc_positions
 
 
 def fcc_perturbed(rng, n_cells=4, a=1.0, amp=0.01):
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
-    pos = ((g[:, None, :] + base[None]) * a).reshape(-1, 3) + rng.normal(scale=amp, size=(4 * n_cells ** 3, 3))
+    pos = fcc_positions(n_cells, a) + rng.normal(scale=amp, size=(4 * n_cells ** 3, 3))
     return Packing(pos, a / (2.0 * math.sqrt(2.0)) * 0.97, n_cells * a)
 
 
@@ -48,3 +47,37 @@ def test_report(tmp_path, rng):
 def test_report_needs_inputs(tmp_path):
     with pytest.raises(ValueError, match="no packings"):
         write_report([], tmp_path)
+
+
+def test_report_from_given_rows_analyses_nothing_and_draws_the_same(tmp_path, rng, monkeypatch):
+    """``rows=`` (a sweep's index rows): no packing is analysed again, and the table, the page and
+    every figure are byte for byte those of the report that analyses the files itself."""
+    import json
+
+    import compare.report as report_module
+    from compare.analyze import analyze
+
+    paths = []
+    for k, (amp, protocol) in enumerate(((0.01, "rlp"), (0.015, "rcp"))):
+        p = fcc_perturbed(rng, amp=amp)
+        i, j, gap, rij = near_pairs(p.positions, p.radii, p.box, 0.05)
+        p.set_contacts({"i": i, "j": j, "fn": rij})         # a force network, as relaxed packings carry
+        p.info.update(mu=0.1 * k, protocol=protocol)
+        paths.append(tmp_path / f"p{k}.h5")
+        p.write(paths[-1])
+    write_report(paths, tmp_path / "analysed", snapshots=False, progress=False)
+    rows = [analyze(path, progress=False) for path in paths]
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("write_report(rows=...) analysed a packing again")
+    monkeypatch.setattr(report_module, "analyze", refuse)
+    write_report(paths, tmp_path / "given", rows=rows, snapshots=False, progress=False)
+
+    def table(folder):
+        return [{k: v for k, v in r.items() if k != "timings"}
+                for r in json.loads((tmp_path / folder / "table.json").read_text())]
+    assert table("given") == table("analysed")
+    for name in ("index.html", "phase_diagram.png", "gz.png", "coordination_mu.png", "voronoi_hist.png", "ws.png"):
+        assert (tmp_path / "given" / name).read_bytes() == (tmp_path / "analysed" / name).read_bytes(), name
+    with pytest.raises(ValueError, match="one row per input"):
+        write_report(paths, tmp_path / "bad", rows=rows[:1], snapshots=False, progress=False)

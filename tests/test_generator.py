@@ -18,6 +18,7 @@ import pytest
 
 import hardpack
 from hardpack import generator as G
+from helpers import fcc_positions
 
 
 def z_nonrattlers(pk, gap=1e-9):
@@ -32,9 +33,9 @@ def carnahan_starling(phi):
 
 
 def fcc(cells, d=1.0):
+    """Touching spheres of diameter d on the FCC lattice: (positions, radii, box) arrays."""
     a = d * math.sqrt(2.0)
-    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    pts = np.array([(np.array(c) + b) * a for c in np.ndindex(cells, cells, cells) for b in basis])
+    pts = fcc_positions(cells, a)
     return pts, np.full(len(pts), 0.5 * d), np.full(3, cells * a)
 
 

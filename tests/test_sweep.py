@@ -20,8 +20,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import hardpack
-from compare.sweep import (INDEX_COLUMNS, execute_run, inspect_run, read_index, run_path, run_sweep)
-from compare.sweepfile import expand_runs, parse_sweep
+from compare.sweep import (INDEX_COLUMNS, execute_run, expand_runs, inspect_run, parse_sweep, read_index, run_path,
+                           run_sweep)
 
 BOX = 10.0
 
@@ -330,7 +330,7 @@ def packing_config(path, packing):
     """One N = 20, one seed: the LS run copies ``packing`` (``[generator] packing``)."""
     path.write_text(SWEEP.format(relax="", generator=f"packing = '{packing}'", retries=0)
                     .replace("seeds = [1, 2]", "seeds = [1]"))
-    from compare.sweepfile import load_sweep
+    from compare.sweep import load_sweep
 
     return load_sweep(path)
 
@@ -366,7 +366,7 @@ def test_generator_packing_is_copied_as_the_ls_run(tmp_path, client):
 def test_generator_packing_of_another_n_is_refused_before_any_run(tmp_path):
     """A [generator] packing of the wrong N stops the sweep when the file is loaded (it used to fail the
     LS run and its RCP runs after the other runs had been computed)."""
-    from compare.sweepfile import SweepFileError
+    from compare.sweep import SweepFileError
 
     shipped = tmp_path / "ls_n5.h5"
     hardpack.Packing(np.random.default_rng(1).random((5, 3)) * BOX, 0.2, BOX).write(shipped)
@@ -405,6 +405,10 @@ def test_smoke_sweep_real_pipeline(tmp_path):
     assert max(phi_rcp) - min(phi_rcp) < 0.02
     assert rows[("rlp", "inf")]["analysis"]["phi"] < rows[("rlp", 0.0)]["analysis"]["phi"] - 0.02
     assert (tmp_path / "report" / "index.html").is_file()
+    # the report's table is the workers' analysis from the index, not a second analysis
+    table = json.loads((tmp_path / "report" / "table.json").read_text())
+    assert [{k: v for k, v in t.items() if k != "file"} for t in table] == \
+        [{k: v for k, v in r["analysis"].items() if k != "file"} for r in read_index(tmp_path) if r["kind"] != "ls"]
 
 
 def test_existing_scheduler_by_address(tmp_path, client):

@@ -9,6 +9,7 @@ test needs no network and no second copy of them.
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -30,8 +31,13 @@ def _run(cmd, cwd, env, timeout=600):
 def wheel_env(tmp_path_factory):
     pytest.importorskip("setuptools", minversion="77")
     base = tmp_path_factory.mktemp("wheel")
+    # build from a copy of the source without build outputs: setuptools' build/ folder in a
+    # checkout can hold modules that no longer exist, which would travel into the wheel
+    src = base / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info",
+                                                             "__pycache__", "out", "runs", ".pytest_cache"))
     _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w", str(base / "dist"),
-          str(ROOT)], cwd=base, env=os.environ.copy())
+          str(src)], cwd=base, env=os.environ.copy())
     (wheel,) = (base / "dist").glob("coordinon-*.whl")
     venv = base / "venv"
     _run([sys.executable, "-m", "venv", "--without-pip", str(venv)], cwd=base, env=os.environ.copy())
@@ -58,7 +64,12 @@ def test_wheel_runs_outside_the_checkout(wheel_env):
                  cwd=work, env=env).stdout.split()
     for path in where:  # coordinon comes from the wheel, not from the checkout
         assert Path(path).is_relative_to(purelib), where
-    listing = _run([cmd, "scenes"], cwd=work, env=env).stdout
+    scenes = _run([cmd, "scenes"], cwd=work, env=env)
+    listing = scenes.stdout
+    assert "unavailable" not in scenes.stderr, scenes.stderr   # every subcommand's plug-in is in the wheel
+    # the sweep is a subpackage (compare.sweep, listed in [tool.setuptools] packages): its command loads
+    assert "--resume" in _run([cmd, "sweep", "--help"], cwd=work, env=env).stdout
+    _run([py, "-c", "from compare.sweep import run_sweep, pipeline_runner; import compare.sweep.cli"], cwd=work, env=env)
     for name in ("rcp-line", "rlp-line", "settle", "smoke", "paper", "ls_n300_s1"):
         assert f"  {name} " in listing
 

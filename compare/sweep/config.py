@@ -1,9 +1,8 @@
-"""The sweep file: a TOML description of a μ-sweep, parsed, validated and expanded into runs.
+"""The sweep file: a TOML description of a μ-sweep, parsed and validated (:class:`SweepConfig`).
 
-A sweep is the cross product N × seed × protocol × μ.  Each element is one *run*
-(one relaxed packing); RCP runs additionally depend on one shared
-Lubachevsky–Stillinger (LS) packing per (N, seed), which is its own run of kind
-``"ls"``.  Every key of the file is documented in ``docs/sweeps.md``.
+A sweep is the cross product N × seed × protocol × μ (expanded into runs by
+:func:`compare.sweep.plan.expand_runs`).  Every key of the file is documented in
+``docs/sweeps.md``.
 
 Validation happens here, before any work: an unknown key, a wrong type or a
 value out of range raises :class:`SweepFileError`, whose message names the key,
@@ -18,9 +17,7 @@ ids and the index keep the label ``inf`` and record the finite value used.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import importlib
-import json
 import math
 import re
 import tomllib
@@ -127,7 +124,7 @@ class SweepConfig:
     protocols : tuple of str
         Subset of ``("rcp", "rlp")``.
     runner : str
-        ``"module:function"`` of the run function (see :func:`compare.sweep.pipeline_runner`).
+        ``"module:function"`` of the run function (see :func:`compare.sweep.runs.pipeline_runner`).
     allow_unconverged : bool
         If False (default), a relaxation that reports ``converged = False`` counts
         against the exit status.
@@ -360,6 +357,51 @@ def _packing_file(path, text, base: Path, generator: dict, n: tuple, seeds: tupl
     return resolved
 
 
+def _check_tables(data: dict, label: str, text: str) -> None:
+    """Unknown tables and keys, tables that are not tables, missing required keys."""
+    for table, body in data.items():
+        if table not in _SCHEMA:
+            raise _err(label, text, table, None, f"unknown table; allowed tables: {list(_SCHEMA)}")
+        if not isinstance(body, dict):
+            raise _err(label, text, table, None, "must be a table ([" + table + "])")
+        if table == "generator":
+            continue
+        for key, value in body.items():
+            if key not in _SCHEMA[table]:
+                raise _err(label, text, table, key, f"unknown key; allowed keys: {list(_SCHEMA[table])}")
+    for table, key in sorted(_REQUIRED):
+        if key not in data.get(table, {}):
+            raise SweepFileError(f"{label}: [{table}] {key}: required key is missing "
+                                 f"(expected {_SCHEMA[table][key][0]})")
+
+
+def _scene_paths(label, text, base: Path, get, protocols, runner: str, check_targets: bool) -> dict:
+    """``[relax] <protocol>_scene`` (read with ``get(table, key)``) resolved relative to the sweep file
+    and checked; protocol -> Path or None."""
+    scenes = {}
+    for proto in PROTOCOLS:
+        key = f"{proto}_scene"
+        value = get("relax", key)
+        if proto in protocols and value is None and runner == DEFAULT_RUNNER:
+            raise _err(label, text, "relax", key,
+                       f"protocol {proto!r} is in [sweep] protocols but no scene is given; "
+                       f'add {key} = "scenes/{proto}-line.toml" (relative to the sweep file)')
+        if value is not None:
+            scene = (base / value).resolve()
+            if check_targets and proto in protocols and not scene.is_file():
+                raise _err(label, text, "relax", key, f"scene file {str(scene)!r} does not exist")
+            scenes[proto] = scene
+        else:
+            scenes[proto] = None
+
+    if check_targets and runner == DEFAULT_RUNNER:
+        for proto in protocols:
+            problem = _check_scene(scenes[proto], proto)
+            if problem:
+                raise _err(label, text, "relax", f"{proto}_scene", problem)
+    return scenes
+
+
 def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: bool = True) -> SweepConfig:
     """Parse and validate the text of a sweep file.
 
@@ -396,20 +438,7 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     except tomllib.TOMLDecodeError as exc:
         raise SweepFileError(f"{label}: not valid TOML: {exc}") from None
 
-    for table, body in data.items():
-        if table not in _SCHEMA:
-            raise _err(label, text, table, None, f"unknown table; allowed tables: {list(_SCHEMA)}")
-        if not isinstance(body, dict):
-            raise _err(label, text, table, None, "must be a table ([" + table + "])")
-        if table == "generator":
-            continue
-        for key, value in body.items():
-            if key not in _SCHEMA[table]:
-                raise _err(label, text, table, key, f"unknown key; allowed keys: {list(_SCHEMA[table])}")
-    for table, key in sorted(_REQUIRED):
-        if key not in data.get(table, {}):
-            raise SweepFileError(f"{label}: [{table}] {key}: required key is missing "
-                                 f"(expected {_SCHEMA[table][key][0]})")
+    _check_tables(data, label, text)
 
     def get(table, key):
         body = data.get(table, {})
@@ -444,27 +473,7 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
         except SweepFileError as exc:
             raise _err(label, text, "sweep", "runner", str(exc).split(": ", 1)[1]) from None
 
-    scenes = {}
-    for proto in PROTOCOLS:
-        key = f"{proto}_scene"
-        value = get("relax", key)
-        if proto in protocols and value is None and runner == DEFAULT_RUNNER:
-            raise _err(label, text, "relax", key,
-                       f"protocol {proto!r} is in [sweep] protocols but no scene is given; "
-                       f'add {key} = "scenes/{proto}-line.toml" (relative to the sweep file)')
-        if value is not None:
-            scene = (base / value).resolve()
-            if check_targets and proto in protocols and not scene.is_file():
-                raise _err(label, text, "relax", key, f"scene file {str(scene)!r} does not exist")
-            scenes[proto] = scene
-        else:
-            scenes[proto] = None
-
-    if check_targets and runner == DEFAULT_RUNNER:
-        for proto in protocols:
-            problem = _check_scene(scenes[proto], proto)
-            if problem:
-                raise _err(label, text, "relax", f"{proto}_scene", problem)
+    scenes = _scene_paths(label, text, base, get, protocols, runner, check_targets)
 
     generator = dict(data.get("generator", {}))
     packing = None
@@ -503,131 +512,3 @@ def load_sweep(path, *, check_targets: bool = True) -> SweepConfig:
     path = resolve("sweep", path)
     return parse_sweep(path.read_text(), path, check_targets=check_targets)
 
-
-# ---------------------------------------------------------------------- runs
-@dataclasses.dataclass(frozen=True)
-class RunSpec:
-    """One run of a sweep: what a worker needs to make one packing file.
-
-    Attributes
-    ----------
-    id : str
-        Stable id, e.g. ``ls_n2000_s1``, ``rcp_n2000_s1_mu0.1``, ``rlp_n2000_s3_muinf``;
-        also the file name stem.
-    kind : {"ls", "rcp", "rlp"}
-        ``ls``: a jammed LS packing (input of the RCP line); ``rcp``/``rlp``: a relaxation.
-    n, seed : int
-    mu : float or None
-        Friction coefficient (``math.inf`` allowed); None for ``ls``.
-    mu_value : float or None
-        Finite μ given to the relaxer (``mu_inf`` for ∞).
-    depends : tuple of str
-        Ids of the runs whose files this one reads (the LS packing for ``rcp``).
-    scene : str or None
-        Scene file of a relaxation.
-    options : dict
-        Keyword arguments for the stage (``hardpack.generate`` or ``relax.run``).
-    key : str
-        Hash of everything that determines the run's output; a file made with
-        another key is not this run's result.
-    inputs : tuple of (str, str)
-        ``(name, path)`` of input files, filled by the engine (``("ls", path)``).
-    source : str or None
-        For an ``ls`` run of a sweep with ``[generator] packing``: the packing file
-        (absolute) that the engine copies as this run's output instead of calling
-        the runner.
-    source_hash : str or None
-        Content hash of ``source`` when the runs were expanded (part of ``key``).
-    """
-
-    id: str
-    kind: str
-    n: int
-    seed: int
-    mu: float | None
-    mu_value: float | None
-    depends: tuple
-    scene: str | None
-    options: dict
-    key: str
-    inputs: tuple = ()
-    source: str | None = None
-    source_hash: str | None = None
-
-    @property
-    def protocol(self) -> str | None:
-        return None if self.kind == "ls" else self.kind
-
-    def input(self, name: str) -> str:
-        """Path of input ``name`` (e.g. ``"ls"``)."""
-        for k, v in self.inputs:
-            if k == name:
-                return v
-        raise KeyError(f"run {self.id} has no input {name!r}")
-
-    def with_inputs(self, **paths) -> "RunSpec":
-        return dataclasses.replace(self, inputs=tuple(sorted((k, str(v)) for k, v in paths.items())))
-
-
-def _file_hash(path: Path | None) -> str | None:
-    if path is None or not Path(path).is_file():
-        return None
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-
-
-def _key(payload: dict) -> str:
-    text = json.dumps(payload, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def expand_runs(config: SweepConfig) -> list[RunSpec]:
-    """Expand a sweep into its runs, dependencies first.
-
-    The LS packings (one per (N, seed), only if ``"rcp"`` is among the
-    protocols) come first, then for each N, seed, protocol and μ one
-    relaxation.  Ids are stable: they depend only on (kind, N, seed, μ).
-    With ``[generator] packing`` the one LS run copies that file
-    (``RunSpec.source``) and its key holds the file's content hash, so a
-    changed file invalidates it and the RCP runs built on it.
-
-    Returns
-    -------
-    list of RunSpec
-    """
-    runs: list[RunSpec] = []
-    analysis = {"enabled": config.analysis, "options": config.analysis_options}
-    ls_keys = {}
-    if "rcp" in config.protocols:
-        for n in config.n:
-            for seed in config.seeds:
-                rid = f"ls_n{n}_s{seed}"
-                source = source_hash = None
-                if config.packing is not None:
-                    # a copied file: its content (not the runner, which is not called) determines the run
-                    source, source_hash = str(config.packing), _file_hash(config.packing)
-                    key = _key({"kind": "ls", "n": n, "seed": seed, "packing": source_hash,
-                                "analysis": analysis})
-                else:
-                    key = _key({"kind": "ls", "n": n, "seed": seed, "generator": config.generator,
-                                "runner": config.runner, "analysis": analysis})
-                ls_keys[(n, seed)] = (rid, key)
-                runs.append(RunSpec(id=rid, kind="ls", n=n, seed=seed, mu=None, mu_value=None, depends=(),
-                                    scene=None, options=dict(config.generator), key=key, source=source,
-                                    source_hash=source_hash))
-    for n in config.n:
-        for seed in config.seeds:
-            for proto in config.protocols:
-                scene = config.rcp_scene if proto == "rcp" else config.rlp_scene
-                scene_hash = _file_hash(scene)
-                for mu in config.mu:
-                    rid = f"{proto}_n{n}_s{seed}_mu{mu_label(mu)}"
-                    depends = (ls_keys[(n, seed)][0],) if proto == "rcp" else ()
-                    dep_keys = [ls_keys[(n, seed)][1]] if proto == "rcp" else []
-                    mu_value = config.mu_value(mu)
-                    key = _key({"kind": proto, "n": n, "seed": seed, "mu": mu_value, "scene": scene_hash,
-                                "relax": config.relax_options, "depends": dep_keys, "runner": config.runner,
-                                "analysis": analysis})
-                    runs.append(RunSpec(id=rid, kind=proto, n=n, seed=seed, mu=mu, mu_value=mu_value,
-                                        depends=depends, scene=None if scene is None else str(scene),
-                                        options=dict(config.relax_options), key=key))
-    return runs

@@ -1,6 +1,7 @@
 """``coordinon sweep``: run or resume a μ-sweep on Dask (see docs/sweeps.md).
 
-Imports here stay light: Dask, numba and the stages load only when the command runs.
+Imports here stay light (this module is loaded by every ``coordinon`` command to register
+``sweep``): Dask, numba and the stages load only when the command runs.
 """
 
 from __future__ import annotations
@@ -15,8 +16,7 @@ def _interrupt(signum, frame):
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import run_sweep
-    from .sweepfile import load_sweep
+    from . import load_sweep, run_sweep  # looked up when the command runs (tests replace run_sweep)
 
     config = load_sweep(args.sweep_file)
     if args.workers is not None and args.workers < 1:

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pytest
 
-from compare.sweepfile import (DEFAULT_MU_INF, SweepFileError, expand_runs, load_sweep, mu_label, parse_sweep,
-                               resolve_runner)
+from compare.sweep import (DEFAULT_MU_INF, SweepFileError, expand_runs, load_sweep, mu_label, parse_sweep,
+                           resolve_runner)
 
 ROOT = Path(__file__).resolve().parents[1]
-CHEAP = "compare.sweepfile:mu_label"  # any importable callable stands in for a runner while parsing
+CHEAP = "compare.sweep.config:mu_label"  # any importable callable stands in for a runner while parsing
 
 
 def minimal(extra: str = "", runner: str = CHEAP) -> str:
@@ -92,7 +92,7 @@ def test_protocols_and_required_keys():
 
 def test_runner_must_import():
     _raises(minimal(runner="no_such_module_xyz:run"), r"\[sweep\] runner", "cannot import", "no_such_module_xyz")
-    _raises(minimal(runner="compare.sweepfile:no_such_function"), r"\[sweep\] runner", "no function")
+    _raises(minimal(runner="compare.sweep.config:no_such_function"), r"\[sweep\] runner", "no function")
     _raises(minimal(runner="just_a_name"), r"\[sweep\] runner", "package.module:function")
     assert resolve_runner(CHEAP) is mu_label
 

@@ -1,0 +1,191 @@
+"""The Dask side of a sweep: the client (LocalCluster or a scheduler) and the submit/collect loop.
+
+Each run is one Dask task (:func:`compare.sweep.runs.execute_run`).  A worker
+killed mid-run loses only that run: the scheduler reschedules it on another
+worker (``distributed.scheduler.allowed-failures`` times) and exceptions are
+retried ``retries`` times.  The client keeps the dependency graph (an RCP run is
+submitted once its LS packing is finished): the tasks exchange files, not data.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+import traceback
+import uuid
+
+from .config import SweepConfig
+from .index import run_path, write_index
+from .progress import eta
+from .runs import execute_run
+
+#: Environment of the worker processes: one thread each for numba, OpenMP and BLAS.
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+              "NUMBA_NUM_THREADS": "1"}
+
+
+def error_text(future) -> tuple[str, str]:
+    exc = future.exception()
+    tb = future.traceback()
+    text = f"{type(exc).__name__}: {exc}"
+    tb_text = "".join(traceback.format_tb(tb)) if tb is not None else ""
+    return text, tb_text
+
+
+@contextlib.contextmanager
+def make_client(config: SweepConfig, scheduler: str | None, workers: int | None):
+    import dask
+    from distributed import Client, LocalCluster
+
+    scheduler = scheduler or config.dask["scheduler"]
+    if scheduler:
+        client = Client(scheduler, timeout="30s")
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    import logging
+
+    n_workers = workers or config.dask["workers"]
+    settings = {"distributed.scheduler.allowed-failures": config.dask["allowed_failures"],
+                # one task per worker thread at a time, so that "running" means running
+                "distributed.scheduler.worker-saturation": 1.0}
+    old_env = {k: os.environ.get(k) for k in WORKER_ENV}
+    os.environ.update(WORKER_ENV)  # inherited by the spawned workers as well
+    try:
+        with dask.config.set(settings):
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=config.dask["threads_per_worker"],
+                                   processes=True, dashboard_address=":0", env=dict(WORKER_ENV),
+                                   memory_limit=config.dask["memory_limit"], silence_logs=logging.CRITICAL)
+            client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+            cluster.close()
+    finally:
+        for k, v in old_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> None:
+    """Submit the runs to Dask and collect them, with progress, until all have ended.
+
+    A run is submitted once the runs it depends on have finished (the client
+    keeps the dependency graph: the tasks exchange files, not data, so every
+    task is a root task that the scheduler may place on any worker).
+    """
+    from distributed import wait
+
+    token = uuid.uuid4().hex[:8]
+    topic = f"coordinon-sweep-{token}"
+    paths = {x.id: str(run_path(outdir, x)) for x in specs}
+    todo_ids = {x.id for x in todo}
+    ended: dict[str, str] = {}          # id -> "finished" / "error" / ..., for runs of this invocation
+    waiting = list(todo)                # not submitted yet
+    pending: set = set()
+    by_key: dict = {}
+    n_workers = len(client.scheduler_info().get("workers", {})) or 1
+    failed_ids: set = set()
+
+    def submit_ready():
+        still = []
+        for s in waiting:
+            deps = [d for d in s.depends if d in todo_ids]
+            bad = [d for d in deps if d in ended and ended[d] != "finished"]
+            if bad:
+                text = f"dependency {bad[0]} failed: {rows[bad[0]]['error']}"
+                rows[s.id].update(status="failed", error=text, traceback=None)
+                ended[s.id] = "error"
+                failed_ids.add(s.id)
+                prog.event(f"FAILED {s.id}: {text}")
+            elif all(d in ended for d in deps):
+                spec = s.with_inputs(**{"ls": paths[d] for d in s.depends})
+                fut = client.submit(execute_run, spec, runner, analyzer, config.analysis_options, str(outdir),
+                                    event_topic=topic, key=f"{s.id}-{token}", pure=False,
+                                    retries=config.dask["retries"])
+                by_key[fut.key] = s
+                pending.add(fut)
+            else:
+                still.append(s)
+        waiting[:] = still
+
+    try:
+        submit_ready()
+        while pending or waiting:
+            if not pending:  # cannot happen: a waiting run's dependencies are all submitted or ended
+                raise RuntimeError(f"sweep engine: runs {[x.id for x in waiting]} wait for runs never submitted")
+            try:
+                done, rest = wait(pending, timeout=prog.interval, return_when="FIRST_COMPLETED")
+                rest = set(rest)
+            except TimeoutError:  # nothing finished within one progress interval
+                done, rest = set(), set(pending)
+            pending.clear()
+            pending.update(rest)
+            starts = start_events(client, topic)
+            for fut in done:
+                s = by_key[fut.key]
+                row = rows[s.id]
+                attempts = len(starts.get(s.id, ()))
+                ended[s.id] = fut.status
+                if fut.status == "finished":
+                    row.update(fut.result())
+                    row["attempts"] = attempts
+                    extra = ""
+                    a = row.get("analysis") or {}
+                    if isinstance(a.get("phi"), float):
+                        extra = f", phi={a['phi']:.4f}" + (f" Z={a['Z']:.3f}" if isinstance(a.get("Z"), float) else "")
+                    prog.event(f"{row['status']} {s.id} in {row['wall_s'] or 0:.1f} s on {row['worker']}"
+                               + (f" (attempt {attempts})" if attempts > 1 else "") + extra)
+                else:
+                    text, tb = error_text(fut) if fut.status == "error" else (f"task {fut.status}", "")
+                    row.update(status="failed", error=text, traceback=tb, attempts=attempts)
+                    failed_ids.add(s.id)
+                    prog.event(f"FAILED {s.id}: {text}")
+            if done:
+                del done, fut  # release the results: a worker that dies later takes none with it
+                submit_ready()
+                write_index(outdir, [rows[x.id] for x in specs])
+            running: dict = {}   # run id -> (spec, seconds since its latest start)
+            try:
+                workers_info = client.scheduler_info().get("workers", {})
+                n_workers = len(workers_info) or n_workers
+                threads = sum(w.get("nthreads", 1) for w in workers_info.values())
+                now = time.time()
+                for f in pending:
+                    s = by_key[f.key]
+                    if s.id in starts and starts[s.id][-1][0] in workers_info:
+                        running[s.id] = (s, now - starts[s.id][-1][1])
+                # a run waiting for its retry still has its last start on a live worker: keep the newest
+                if len(running) > threads:
+                    running = dict(sorted(running.items(), key=lambda kv: kv[1][1])[:threads])
+            except (OSError, TimeoutError):  # a lost scheduler connection must not end the progress loop
+                pass
+            n_done = sum(r["status"] in ("done", "unconverged") for r in rows.values())
+            reused = sum(1 for r in rows.values() if r["resumed"])
+            left = [by_key[f.key] for f in pending if by_key[f.key].id not in running] + list(waiting)
+            prog.status(n_done, reused, len(running), len(failed_ids), n_workers,
+                        eta(rows, left, list(running.values()), n_workers))
+    except BaseException:
+        for f in pending:
+            f.cancel()
+        write_index(outdir, [rows[x.id] for x in specs])
+        raise
+
+
+def start_events(client, topic) -> dict:
+    """run id -> list of (worker address, start time), one per start of the run, in order."""
+    out: dict[str, list] = {}
+    try:
+        events = client.get_events(topic)
+    except Exception:
+        return out
+    for stamp, msg in events:
+        if isinstance(msg, dict) and msg.get("event") == "start":
+            out.setdefault(msg["id"], []).append((msg.get("worker"), float(msg.get("time", stamp))))
+    return out

@@ -1,0 +1,191 @@
+"""One run of a sweep on a Dask worker: make its packing, analyse it, write its file.
+
+The work of a run is an injectable *runner* ``runner(spec: RunSpec) -> Packing``;
+the default :func:`pipeline_runner` is the real pipeline
+(``hardpack.generate`` → ``relax.run``), followed by ``compare.analyze`` for
+the index row.  With ``[generator] packing`` the LS run copies that file
+(:func:`copy_packing`) instead of calling the runner.  :func:`execute_run` is
+the Dask task: it writes the file atomically with the sweep provenance and
+returns the run's index row; a task that finds its own finished file (a retry
+after its worker died just after writing) returns at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import os
+import socket
+import time
+from typing import Callable
+
+from .config import DEFAULT_RUNNER
+from .index import inspect_run, json_clean, mu_json, row_from_info, run_path
+from .plan import RunSpec, file_hash
+
+
+def pipeline_runner(spec: RunSpec):
+    """The real pipeline for one run.
+
+    ``ls``: ``hardpack.generate(n, seed, **[generator])``, a jammed LS packing.
+    ``rcp``: the LS packing of (N, seed) relaxed at friction μ with the RCP scene.
+    ``rlp``: the RLP scene's own dilute random start with this run's N and seed,
+    compressed at friction μ.
+
+    Parameters
+    ----------
+    spec : RunSpec
+
+    Returns
+    -------
+    hardpack.Packing
+    """
+    import hardpack
+
+    if spec.kind == "ls":
+        return hardpack.generate(n=spec.n, seed=spec.seed, progress=False, **spec.options)
+    import relax
+
+    scene = relax.Scene.from_toml(spec.scene)
+    if spec.kind == "rcp":
+        scene = scene.with_input(spec.input("ls"))
+        packing = hardpack.read(spec.input("ls"))
+    else:
+        # Adapter: the RLP scene declares its own random start (n, phi, seed); the sweep sets N and seed.
+        if scene.phi_init is None:
+            raise ValueError(f"{spec.scene}: input.phi: an RLP scene used by a sweep needs a random start "
+                             "(input.phi, the initial packing fraction); the sweep sets input.n and input.seed")
+        scene = dataclasses.replace(scene, n=spec.n, seed=spec.seed, input_packing=None)
+        packing = None
+    return relax.run(scene, packing, mu=spec.mu_value, progress=False, **spec.options)
+
+
+def copy_packing(spec: RunSpec):
+    """The LS packing of a sweep with ``[generator] packing``: the shipped file, read and checked.
+
+    Runs on the worker instead of the runner; :func:`execute_run` then writes
+    the packing (atomically, :meth:`hardpack.Packing.write`) as the run's
+    output file, with the sweep provenance.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        An ``ls`` run with ``source`` set.
+
+    Returns
+    -------
+    hardpack.Packing
+        The file's packing; ``info`` gains ``sweep_copied_from`` (the file's path)
+        and ``sweep_copied_sha256`` (its content hash, as in the run key).
+
+    Raises
+    ------
+    ValueError
+        The file holds another number of particles than the sweep's N, or its
+        content changed after the sweep was started (the run key would be stale).
+    """
+    import hardpack
+
+
+    digest = file_hash(spec.source)
+    if digest is None:
+        raise FileNotFoundError(f"[generator] packing: {spec.source!r} does not exist (any more) on worker "
+                                f"{socket.gethostname()}; the file must be on a file system every worker reads")
+    if spec.source_hash is not None and digest != spec.source_hash:
+        raise ValueError(f"[generator] packing: {spec.source!r} changed after the sweep was started "
+                         f"(content hash {digest}, expected {spec.source_hash}); start the sweep again")
+    packing = hardpack.read(spec.source)
+    if packing.n != spec.n:
+        raise ValueError(f"[generator] packing: the file {spec.source!r} has N={packing.n} particles but the "
+                         f"sweep asks for N={spec.n} ([sweep] n); set n = [{packing.n}], or give a packing "
+                         f"file of N={spec.n}")
+    packing.info.update({"sweep_copied_from": str(spec.source), "sweep_copied_sha256": digest})
+    return packing
+
+
+def runner_name(runner: Callable) -> str:
+    """``"module:function"`` of a runner, as the run keys record it.
+
+    :func:`pipeline_runner` is recorded as :data:`~compare.sweep.config.DEFAULT_RUNNER`
+    (``compare.sweep:pipeline_runner``, its name before the sweep became a subpackage), so
+    run keys, and resuming sweep folders written before, do not depend on where it lives.
+    """
+    if runner is pipeline_runner:
+        return DEFAULT_RUNNER
+    return f"{runner.__module__}:{runner.__qualname__}"
+
+
+def default_analyzer(packing, **options) -> dict:
+    """``compare.analyze.analyze(packing, progress=False, **options)``: the index row of a run."""
+    from compare.analyze import analyze
+
+    options.setdefault("progress", False)
+    # the cluster runs one analysis per worker at a time: one thread each unless the sweep file's
+    # [analysis] asks for more (threads = k, e.g. with one worker of k threads for one large run)
+    options.setdefault("threads", 1)
+    return analyze(packing, **options)
+
+
+# --------------------------------------------------------------- the task
+def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, analysis_options: dict,
+                outdir: str, *, event_topic: str | None = None) -> dict:
+    """Make one run's packing file (runs on a Dask worker).
+
+    The files of the runs it depends on (``spec.inputs``) must exist.  An LS
+    run with ``spec.source`` (``[generator] packing``) does not call ``runner``:
+    :func:`copy_packing` reads and checks that file instead.  With
+    ``event_topic``, a "start" event ``{"id", "worker", "pid", "time"}`` is logged
+    to the scheduler under that topic (the client counts running runs and attempts).
+    A run whose finished file is already there returns its row without work.
+
+    Returns
+    -------
+    dict
+        The index row of the run.
+    """
+    path = run_path(outdir, spec)
+    state, info = inspect_run(path, spec)
+    if state == "done":  # a retry after the worker died between writing and reporting
+        row = row_from_info(spec, info, outdir)
+        row["resumed"] = True
+        return row
+    if event_topic is not None:
+        _log_start(event_topic, spec.id)
+    started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    t0 = time.perf_counter()
+    if spec.kind == "ls" and spec.source is not None:
+        runner = copy_packing  # [generator] packing: the shipped file, not a generated one
+    packing = runner(spec)
+    from hardpack import Packing
+
+    if not isinstance(packing, Packing):
+        raise TypeError(f"runner {getattr(runner, '__qualname__', runner)!r} returned "
+                        f"{type(packing).__name__} for run {spec.id}; it must return a hardpack.Packing")
+    analysis = {}
+    if analyzer is not None:
+        try:
+            analysis = json_clean(analyzer(packing, **dict(analysis_options)))
+        except Exception as exc:
+            raise RuntimeError(f"analysis of run {spec.id} failed: {type(exc).__name__}: {exc}") from exc
+    wall = time.perf_counter() - t0
+    packing.info.update({
+        "sweep_id": spec.id, "sweep_key": spec.key, "sweep_kind": spec.kind, "sweep_n": spec.n,
+        "sweep_seed": spec.seed, "sweep_mu": mu_json(spec.mu), "sweep_mu_value": spec.mu_value,
+        "sweep_started": started,
+        "sweep_finished": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "sweep_wall_s": wall, "sweep_worker": f"{socket.gethostname()}:{os.getpid()}",
+        "sweep_analysis": analysis, "sweep_status": "done",
+    })
+    packing.write(path)
+    return row_from_info(spec, packing.info, outdir)
+
+
+def _log_start(topic: str, run_id: str) -> None:
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):  # not on a Dask worker (e.g. called directly)
+        return
+    worker.log_event(topic, {"id": run_id, "event": "start", "worker": worker.address, "pid": os.getpid(),
+                             "time": time.time()})
