@@ -6,6 +6,7 @@ Usage::
     .venv/bin/python benchmarks/bench_relax.py --long     # + wall time to force balance, N = 10^4, μ = 0.1
     .venv/bin/python benchmarks/bench_relax.py --quick    # N = 10^3 only, fewer steps
     .venv/bin/python benchmarks/bench_relax.py --force-balance-only   # only the --long part
+    .venv/bin/python benchmarks/bench_relax.py --threads       # threads 1 and 2 beside LAMMPS mpirun -np 1/2
 
 What it measures
 ----------------
@@ -28,6 +29,14 @@ What it measures
 2. ``--long``: wall time for relax.run to reach static equilibrium for N = 10^4
    on the RCP line (from the LS packing) and the RLP line (random start), μ = 0.1.
 
+3. ``--threads``: the multi-threaded kernel (docs/relax.md, "Threads") at N = 10^4
+   (the vendored packing-generation packing, tests/data) and N = 10^5 (data_small's
+   LS N = 1000 packing tiled 5 x 5 x 4), mu = 0 and 0.5, radii x 1.001 as above: relax
+   with 1 and 2 threads alternating in one process (segments of the same engines, the
+   median rate of each), LAMMPS (granular and legacy) under ``mpirun -np 1`` and
+   ``-np 2``.  Rates are per **wall** second here (threads are about wall time); CPU
+   seconds are in the JSON.  Written to ``benchmarks/results/relax_threads.json``.
+
 Results: a table on stdout and ``benchmarks/results/relax.json`` (with the
 machine, its load average -- other jobs share this 2-core machine -- and the
 compile time of the kernels).
@@ -46,7 +55,8 @@ import tempfile
 import time
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+if "--threads" not in sys.argv:
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
@@ -85,6 +95,49 @@ def packing(n: int) -> Packing:
             p = hardpack.generate(n=n, seed=1, progress=False)
             p.write(cache)
     return Packing(p.positions, p.radii * 1.001, p.box)
+
+
+def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1):
+    from relax.engine import Engine
+    from relax import _kernels_step as K
+    eff = frozenset({"hertz", "friction"} if mu > 0 else {"hertz"})
+    params = {"effects.hertz.damping": "tsuji", "effects.hertz.restitution": E_RESTITUTION,
+              "effects.friction.tangential_damping": 1.0, "timestep.fraction": 0.5, "protocol.skin": 0.1}
+    ell = MAT.length_scale_m(float(p.radii.mean()))
+    e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True, threads=threads)
+    e.prm[K.P_DTMAX] = dt_red
+    e.prm[K.P_FRAC] = 1e6
+    return e
+
+
+def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, threads=(1, 2), reps: int = 3):
+    """Engines with each thread count, stepped in alternating segments; median rates per wall and CPU s."""
+    from relax import _kernels_step as K
+    engines = {}
+    for th in threads:
+        t0 = time.perf_counter()
+        engines[th] = _bench_engine(p, mu, dt_red, th)
+        engines[th].step(10)
+        engines[th].init_s = time.perf_counter() - t0
+    seg = {th: [] for th in threads}
+    for _ in range(reps):
+        for th, e in engines.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            e.step(steps)
+            seg[th].append((time.perf_counter() - t0, time.process_time() - c0, os.getloadavg()[0]))
+    ref = engines[threads[0]]
+    out = {}
+    for th, e in engines.items():
+        walls = sorted(w for w, _, _ in seg[th])
+        cpus = sorted(c for _, c, _ in seg[th])
+        out[th] = {"particle_steps_per_wall_s": p.n * steps / walls[len(walls) // 2],
+                   "particle_steps_per_cpu_s": p.n * steps / cpus[len(cpus) // 2],
+                   "segments_wall_cpu_load": seg[th], "steps_per_segment": steps,
+                   "threads": e.threads, "init_incl_compile_s": e.init_s,
+                   "contacts": int(e.stats[K.S_NC]), "rebuilds": int(e.stats[K.S_NBUILD]),
+                   "bit_identical_to_threads_1": bool(all(np.array_equal(getattr(e, a), getattr(ref, a))
+                                                          for a in ("x", "v", "w", "f", "tq", "hist", "stats")))}
+    return out
 
 
 def bench_relax(p: Packing, mu: float, steps: int, dt_red: float):
@@ -159,6 +212,102 @@ def bench_lammps(p: Packing, mu: float, steps: int, dt_s: float, style: str):
             "version": str(lammps.__version__) if hasattr(lammps, "__version__") else "?"}
 
 
+def lammps_commands(data: Path, mu: float, dt_s: float, style: str, d: float) -> list[str]:
+    E = MAT.young_modulus
+    nu = MAT.poisson_ratio
+    estar = E / (2 * (1 - nu * nu))
+    cmds = ["units si", "atom_style sphere", "boundary p p p", "comm_modify vel yes",
+            f"read_data {data}", f"neighbor {0.1 * d!r} bin", "neigh_modify delay 0 every 1 check yes"]
+    if style == "granular":
+        tang = (f"tangential mindlin NULL 1.0 {mu}" if mu > 0 else "tangential linear_nohistory 1.0 0.0")
+        cmds += ["pair_style granular",
+                 f"pair_coeff * * hertz/material {E!r} {E_RESTITUTION} {nu} {tang} damping tsuji"]
+    else:
+        kn = 4.0 / 3.0 * estar
+        gamma_n = 1e5
+        cmds += [f"pair_style gran/hertz/history {kn!r} {2.0 / 7.0 * kn!r} {gamma_n!r} {0.5 * gamma_n!r} {mu} 1",
+                 "pair_coeff * *"]
+    return cmds + ["fix 1 all nve/sphere", f"timestep {dt_s!r}", "thermo 0", "run 10"]
+
+
+def lammps_worker(argv) -> int:
+    """``--lammps-worker DATA MU STEPS DT STYLE D``: one LAMMPS run (under mpirun); rank 0 prints JSON."""
+    data, mu, steps, dt_s, style, d = argv[0], float(argv[1]), int(argv[2]), float(argv[3]), argv[4], float(argv[5])
+    lammps = _load_lammps()
+    lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    for c in lammps_commands(Path(data), mu, dt_s, style, d):
+        lmp.command(c)
+    t0, c0 = time.perf_counter(), time.process_time()
+    lmp.command(f"run {steps}")
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    natoms = lmp.get_natoms()
+    rank = lmp.extract_setting("world_rank")
+    nprocs = lmp.extract_setting("world_size")
+    lmp.close()
+    if rank == 0:
+        print("LAMMPS-RESULT " + json.dumps({"particle_steps_per_wall_s": natoms * steps / wall, "wall_s": wall,
+                                             "cpu_s_rank0": cpu, "steps": steps, "np": nprocs}), flush=True)
+    return 0
+
+
+def bench_lammps_mpi(p: Packing, mu: float, steps: int, dt_s: float, style: str, nprocs: int):
+    """LAMMPS under ``mpirun -np nprocs`` (the mpich wheel's mpirun in the venv)."""
+    import subprocess
+    mpirun = Path(sys.prefix) / "bin" / "mpirun"
+    if not mpirun.is_file():
+        return {"error": f"no {mpirun}"}
+    ell = MAT.length_scale_m(float(p.radii.mean()))
+    si = Packing(p.positions * ell, p.radii * ell, p.box * ell)
+    with tempfile.TemporaryDirectory() as tmp:
+        data = Path(tmp) / "p.data"
+        write_lammps_data(si, data, density=MAT.density)
+        cmd = [str(mpirun), "-np", str(nprocs), sys.executable, __file__, "--lammps-worker", str(data), repr(mu),
+               str(steps), repr(dt_s), style, repr(2 * float(si.radii.mean()))]
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    for line in run.stdout.splitlines():
+        if line.startswith("LAMMPS-RESULT "):
+            return json.loads(line.split(" ", 1)[1])
+    return {"error": f"mpirun exit {run.returncode}: {run.stderr[-500:]}"}
+
+
+def threads_packing(n: int) -> Packing:
+    if n == 10000:
+        from hardpack.export import read_xyzd
+        p = read_xyzd(ROOT / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd", diameter=1.0)
+    elif n == 100000:
+        q = read(ROOT / "data_small" / "ls_n1000_s1.h5")
+        reps = np.array([5, 5, 4])
+        offs = np.stack(np.meshgrid(*[np.arange(r) for r in reps], indexing="ij"), -1).reshape(-1, 3)
+        pos = (np.mod(q.positions, q.box)[None] + (offs * q.box)[:, None]).reshape(-1, 3)
+        p = Packing(pos, np.tile(q.radii, len(offs)), q.box * reps)
+    else:
+        raise ValueError(f"--threads: N = {n}: only 10000 and 100000")
+    return Packing(p.positions, p.radii * 1.001, p.box)
+
+
+def threads_table(sizes, reps: int) -> dict:
+    rows = []
+    for n in sizes:
+        p = threads_packing(n)
+        steps = max(100, int(2e7 / n))
+        dt_red = time_step_red(p)
+        dt_s = dt_red * MAT.time_unit_s(MAT.length_scale_m(float(p.radii.mean())))
+        for mu in (0.0, 0.5):
+            r = bench_relax_threads(p, mu, steps, dt_red, reps=reps)
+            lmp = {f"{style}_np{k}": bench_lammps_mpi(p, mu, steps, dt_s, style, k)
+                   for style in ("granular", "legacy") for k in (1, 2)}
+            row = {"N": n, "phi": p.packing_fraction, "mu": mu, "dt_s": dt_s, "relax": r, "lammps": lmp,
+                   "loadavg_1": os.getloadavg()[0]}
+            rows.append(row)
+            f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
+            print(f"N={n:6d} mu={mu:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
+                  f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}, "
+                  f"bits equal {r[2]['bit_identical_to_threads_1']})  LAMMPS granular np1 {f(lmp['granular_np1'])} "
+                  f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
+                  f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})", flush=True)
+    return {"rows": rows}
+
+
 def time_step_red(p: Packing) -> float:
     """A common fixed time step: 0.2 × 2/ω with ω² = 12 k_n/m at the 0.1 % overlap (reduced units)."""
     estar = MAT.effective_young_reduced
@@ -197,7 +346,27 @@ def main(argv=None) -> int:
                     help="only the wall time to force balance (N = 10^4, μ = 0.1), written to "
                          "benchmarks/results/relax_force_balance.json")
     ap.add_argument("--steps", type=int, default=None)
+    ap.add_argument("--threads", action="store_true",
+                    help="threads 1 and 2 at N = 10^4 and 10^5 beside LAMMPS mpirun -np 1 and 2 "
+                         "(benchmarks/results/relax_threads.json)")
+    ap.add_argument("--sizes", default="10000,100000", help="with --threads: the N values")
+    ap.add_argument("--reps", type=int, default=3, help="with --threads: alternating segments per thread count")
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--lammps-worker":
+        return lammps_worker(argv[1:])
     args = ap.parse_args(argv)
+    if args.threads:
+        res = {"machine_start": machine(), "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+               "note": "rates per wall second; relax 1 and 2 threads alternate in one process; LAMMPS under "
+                       "mpirun -np 1 / 2; the machine is shared (see loadavg per segment)"}
+        res.update(threads_table([int(s) for s in args.sizes.split(",")], args.reps))
+        res["omp_wait_policy_used"] = os.environ.get("OMP_WAIT_POLICY")   # relax sets PASSIVE if unset
+        res["machine_end"] = machine()
+        out = ROOT / "benchmarks" / "results" / "relax_threads.json"
+        with atomic_path(out) as tmp:
+            Path(tmp).write_text(json.dumps(res, indent=1, default=float))
+        print(f"wrote {out}")
+        return 0
     if args.force_balance_only:
         res = {"machine_start": machine(), "force_balance": force_balance(10000, 0.1), "machine_end": machine()}
         out = ROOT / "benchmarks" / "results" / "relax_force_balance.json"

@@ -5,7 +5,9 @@ Public API
 Scene
     A validated scene (``Scene.from_toml(path)``).
 run
-    ``run(scene, packing=None, *, mu=None, checkpoint=None, resume=False, progress=True) -> Packing``.
+    ``run(scene, packing=None, *, mu=None, checkpoint=None, resume=False, progress=True,
+    threads=None) -> Packing`` (``threads``: see docs/relax.md, "Threads"; any number gives the
+    same bits).
 Material
     Grain material (glass-bead defaults).
 SceneError

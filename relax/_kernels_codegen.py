@@ -42,13 +42,15 @@ _HERE = Path(__file__).resolve().parent
 _BEGIN = "# ---- effect flags (begin): relax._kernels_codegen replaces this block ----"
 _END = "# ---- effect flags (end) ----"
 # sources whose change must invalidate the cached kernels (package/file)
-_DEPENDS = ("relax/_tpl_step.py", "relax/_tpl_pairs.py", "relax/_kernels_neighbors.py",
+_DEPENDS = ("relax/_tpl_step.py", "relax/_tpl_pairs.py", "relax/_tpl_ppairs.py", "relax/_kernels_neighbors.py",
             "relax/_kernels_step.py", "relax/_kernels_codegen.py", "hardpack/_numba.py")
 # flags of each kernel kind, in file-name order: (name, letter)
 _FLAGS = {
     "step": (("FRIC", "f"), ("ROLL", "r"), ("DMODE", "d"), ("BG", "b"), ("LOCAL", "l"), ("SERVO", "s"),
-             ("GRAV", "g")),
+             ("GRAV", "g"), ("PAR", "p")),
     "pairs": (("FRIC", "f"), ("ROLL", "r"), ("DMODE", "d"), ("REC", "c")),
+    # the multi-threaded pair loop (relax/_tpl_ppairs.py), used by the step kernels with PAR
+    "ppairs": (("FRIC", "f"), ("ROLL", "r"), ("DMODE", "d")),
 }
 _MODULES: dict = {}
 _DIR: Path | None = None
@@ -110,7 +112,7 @@ def module_text(kind: str, flags: dict) -> str:
 
     Parameters
     ----------
-    kind : {"step", "pairs"}
+    kind : {"step", "pairs", "ppairs"}
     flags : dict
         Every flag of ``kind`` (see ``_FLAGS``): bool, or int for ``DMODE``.
     """
@@ -144,15 +146,16 @@ def kernel_module(kind: str, **flags):
 
     Parameters
     ----------
-    kind : {"step", "pairs"}
+    kind : {"step", "pairs", "ppairs"}
     **flags
-        Lower-case flag names: step ``fric, roll, dmode, bg, local, servo, grav``;
-        pairs ``fric, roll, dmode, rec``.
+        Lower-case flag names: step ``fric, roll, dmode, bg, local, servo, grav, par``;
+        pairs ``fric, roll, dmode, rec``; ppairs ``fric, roll, dmode``.
 
     Returns
     -------
     module
-        ``step``: defines ``chunk``; ``pairs``: ``pair_forces`` and ``normal_eta``.
+        ``step``: defines ``chunk``; ``pairs``: ``pair_forces`` and ``normal_eta``;
+        ``ppairs``: the multi-threaded ``pair_forces``, ``cross_structure``, ``work_arrays``.
     """
     spec_flags = _FLAGS[kind]
     names = {name.lower() for name, _ in spec_flags}

@@ -11,7 +11,7 @@ if its centre distance is below ``R_i + R_j + skin``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from hardpack._numba import JIT
 
@@ -167,6 +167,120 @@ def remap_history(start_old, nbj_old, hist_old, start_new, nbj_new, hist_new):
     """
     n = start_new.shape[0] - 1
     for i in range(n):
+        a0 = start_old[i]
+        a1 = start_old[i + 1]
+        for k in range(start_new[i], start_new[i + 1]):
+            j = nbj_new[k]
+            hist_new[k, 0] = 0.0
+            hist_new[k, 1] = 0.0
+            hist_new[k, 2] = 0.0
+            for q in range(a0, a1):
+                if nbj_old[q] == j:
+                    hist_new[k, 0] = hist_old[q, 0]
+                    hist_new[k, 1] = hist_old[q, 1]
+                    hist_new[k, 2] = hist_old[q, 2]
+                    break
+
+
+# ------------------------------------------------------------------ multi-threaded versions
+# The same lists, entry for entry (each row is searched exactly as build_half_list does it), built
+# on numba's threads: a count pass and a fill pass over the rows, in parallel, around a prefix sum.
+
+@njit(**JIT, parallel=True)
+def wrap_into_par(x, box, periodic, out):
+    """:func:`wrap_into` on numba's threads (the same values)."""
+    n = x.shape[0]
+    for i in prange(n):
+        for d in range(3):
+            v = x[i, d]
+            if periodic[d]:
+                L = box[d]
+                v = v - L * np.floor(v / L)
+                if v >= L:
+                    v = 0.0
+            out[i, d] = v
+
+
+@njit(**JIT, inline="always")
+def _search_row(i, x, R, box, periodic, skin, nc, cidx, head, nxt, nbj, nbs, k):
+    """Row i of the half list from the cell list, in build_half_list's order; returns the new count."""
+    for a in range(-1, 2):
+        ca = _neighbour_cell(cidx[i, 0] + a, nc[0], periodic[0])
+        if ca < 0:
+            continue
+        for b in range(-1, 2):
+            cb = _neighbour_cell(cidx[i, 1] + b, nc[1], periodic[1])
+            if cb < 0:
+                continue
+            for e in range(-1, 2):
+                ce = _neighbour_cell(cidx[i, 2] + e, nc[2], periodic[2])
+                if ce < 0:
+                    continue
+                if nc[0] == 1 and a != 0 or nc[1] == 1 and b != 0 or nc[2] == 1 and e != 0:
+                    continue
+                j = head[(ca * nc[1] + cb) * nc[2] + ce]
+                while j >= 0:
+                    if j > i:
+                        k = _add_if_near(i, j, x, R, box, periodic, skin, nbj, nbs, k)
+                    j = nxt[j]
+    return k
+
+
+@njit(**JIT, parallel=True)
+def build_half_list_par(x, R, box, periodic, skin, start, nbj, nbs):
+    """:func:`build_half_list` on numba's threads: the same list, entry for entry.
+
+    The cell list is built serially (as there); the rows are searched twice in
+    parallel, to count and, after a prefix sum, to fill.  When the count exceeds the
+    capacity nothing is filled and the count is returned (the caller grows the buffers).
+    """
+    n = x.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        if R[i] > rmax:
+            rmax = R[i]
+    cut = 2.0 * rmax + skin
+    nc = np.empty(3, np.int64)
+    for d in range(3):
+        nc[d] = max(1, int(box[d] / cut))
+        if periodic[d] and nc[d] < 3:
+            return build_half_list(x, R, box, periodic, skin, start, nbj, nbs)
+    ncell = nc[0] * nc[1] * nc[2]
+    head = np.full(ncell, -1, np.int64)
+    nxt = np.empty(n, np.int64)
+    cidx = np.empty((n, 3), np.int64)
+    for i in range(n):
+        for d in range(3):
+            c = int(x[i, d] / box[d] * nc[d])
+            if c < 0:
+                c = 0
+            elif c >= nc[d]:
+                c = nc[d] - 1
+            cidx[i, d] = c
+        c = (cidx[i, 0] * nc[1] + cidx[i, 1]) * nc[2] + cidx[i, 2]
+        nxt[i] = head[c]
+        head[c] = i
+    count = np.empty(n, np.int64)
+    nbj0 = nbj[:0]
+    nbs0 = nbs[:0]
+    for i in prange(n):
+        count[i] = _search_row(i, x, R, box, periodic, skin, nc, cidx, head, nxt, nbj0, nbs0, 0)
+    start[0] = 0
+    for i in range(n):
+        start[i + 1] = start[i] + count[i]
+    need = start[n]
+    if need > nbj.shape[0]:
+        return need
+    for i in prange(n):
+        _search_row(i, x, R, box, periodic, skin, nc, cidx, head, nxt, nbj, nbs, start[i])
+    return need
+
+
+@njit(**JIT, parallel=True)
+def remap_history_par(start_old, nbj_old, hist_old, start_new, nbj_new, hist_new):
+    """:func:`remap_history` on numba's threads (rows are independent)."""
+    n = start_new.shape[0] - 1
+    for i in prange(n):
         a0 = start_old[i]
         a1 = start_old[i + 1]
         for k in range(start_new[i], start_new[i + 1]):

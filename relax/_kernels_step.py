@@ -34,7 +34,8 @@ N_STATS = 11
 OK, OVERFLOW, NONFINITE = 0, 1, 2
 
 
-def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo: bool, grav: bool):
+def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo: bool, grav: bool,
+               par: bool = False):
     """The chunk kernel for one effect set (generated, imported and cached on first use).
 
     Parameters
@@ -45,6 +46,11 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     dmode : int
         Normal damping: 0 none, 1 viscous (η = γ m*), 2 restitution / 3 tsuji
         (η = c √(m* k_n), c in ``prm[P_DAMP]``).
+    par : bool
+        The multi-threaded kernel (numba ``prange``; threads as set by
+        ``numba.set_num_threads``): the same results bit for bit as the serial one,
+        for any number of threads (docs/relax.md, "Threads").  Its ``chunk`` takes
+        one more argument, ``nblk``, the number of blocks (threads) of the pair loop.
 
     Returns
     -------
@@ -57,4 +63,4 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     from ._kernels_codegen import kernel_module
 
     return kernel_module("step", fric=fric, roll=roll, dmode=dmode, bg=bg, local=local, servo=servo,
-                         grav=grav).chunk
+                         grav=grav, par=par).chunk

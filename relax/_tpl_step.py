@@ -16,16 +16,18 @@ BG = False
 LOCAL = False
 SERVO = False
 GRAV = False
+PAR = False
 # ---- effect flags (end) ----
 
 import math  # noqa: E402
 
 import numpy as np  # noqa: E402
-from numba import njit  # noqa: E402
+from numba import njit, prange  # noqa: E402
 
 from hardpack._numba import JIT_FAST  # noqa: E402
 from relax._kernels_codegen import kernel_module  # noqa: E402
-from relax._kernels_neighbors import build_half_list, remap_history, wrap_into  # noqa: E402
+from relax._kernels_neighbors import (build_half_list, build_half_list_par, remap_history,  # noqa: E402
+                                      remap_history_par, wrap_into, wrap_into_par)
 from relax._kernels_pairs import coulomb_cap  # noqa: E402
 from relax._kernels_step import (NONFINITE, OK, OVERFLOW, P_ALPHA, P_DAMP, P_DT, P_DTMAX,  # noqa: E402
                                  P_EDOT, P_ESTAR, P_FRAC, P_G, P_G8, P_GAIN, P_GBG, P_GROT, P_MU, P_MUR,
@@ -37,6 +39,14 @@ _pairs_module = kernel_module("pairs", fric=FRIC, roll=ROLL, dmode=DMODE, rec=Fa
 normal_eta = _pairs_module.normal_eta
 pairs = _pairs_module.pair_forces
 pairs_rec = kernel_module("pairs", fric=FRIC, roll=ROLL, dmode=DMODE, rec=True).pair_forces
+if PAR:
+    # the multi-threaded pair loop (relax/_tpl_ppairs.py): the serial loop's results, bit for bit
+    _ppairs_module = kernel_module("ppairs", fric=FRIC, roll=ROLL, dmode=DMODE)
+    ppairs = _ppairs_module.pair_forces
+    cross_structure = _ppairs_module.cross_structure
+    work_arrays = _ppairs_module.work_arrays
+else:
+    ppairs = cross_structure = work_arrays = None
 
 
 @njit(inline="always", **JIT_FAST)
@@ -54,10 +64,94 @@ def kick(u, force, inv_mass, dt, alpha, gdamp):
     return u
 
 
+@njit(parallel=True, **JIT_FAST)
+def max_displacement2_par(x, xref, sc0, sc1, sc2):
+    """PAR: max_i |x_i − xref_i·sc|² (the list's rebuild test) on numba's threads (a max: same value)."""
+    dmax2 = 0.0
+    for i in prange(x.shape[0]):
+        d0 = x[i, 0] - xref[i, 0] * sc0
+        d1 = x[i, 1] - xref[i, 1] * sc1
+        d2 = x[i, 2] - xref[i, 2] * sc2
+        dmax2 = max(dmax2, d0 * d0 + d1 * d1 + d2 * d2)
+    return dmax2
+
+
+@njit(parallel=True, **JIT_FAST)
+def scale_par(x, sc, xref, box, box_ref):
+    """PAR: x *= sc (the servo's affine strain) on numba's threads; returns the next step's
+    :func:`max_displacement2_par` (with the box scaled by sc), saving a parallel region."""
+    sc0 = (box[0] * sc) / box_ref[0]
+    sc1 = (box[1] * sc) / box_ref[1]
+    sc2 = (box[2] * sc) / box_ref[2]
+    dmax2 = 0.0
+    for i in prange(x.shape[0]):
+        x[i, 0] *= sc
+        x[i, 1] *= sc
+        x[i, 2] *= sc
+        d0 = x[i, 0] - xref[i, 0] * sc0
+        d1 = x[i, 1] - xref[i, 1] * sc1
+        d2 = x[i, 2] - xref[i, 2] * sc2
+        dmax2 = max(dmax2, d0 * d0 + d1 * d1 + d2 * d2)
+    return dmax2
+
+
+@njit(parallel=True, **JIT_FAST)
+def kick_drift_par(x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, xref, box, box_ref):
+    """PAR: the serial kick and drift, grain by grain on numba's threads (the same values).
+
+    Returns the kinetic energy (×2) summed in the threads' order, for the finiteness
+    check only (the statistic is :func:`kinetic_serial`'s sum), and, without the servo
+    (which moves the grains once more), the next step's :func:`max_displacement2_par`."""
+    n = x.shape[0]
+    ke = 0.0
+    dmax2 = 0.0
+    sc0 = box[0] / box_ref[0]
+    sc1 = box[1] / box_ref[1]
+    sc2 = box[2] / box_ref[2]
+    for i in prange(n):
+        im = inv_m[i]
+        kei = 0.0
+        for d in range(3):
+            vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
+            v[i, d] = vv
+            x[i, d] += vv * dt
+            kei += vv * vv / im
+        if ROT:
+            iI = inv_I[i]
+            for d in range(3):
+                ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
+                w[i, d] = ww
+                kei += ww * ww / iI
+        ke += kei
+        if not SERVO:
+            d0 = x[i, 0] - xref[i, 0] * sc0
+            d1 = x[i, 1] - xref[i, 1] * sc1
+            d2 = x[i, 2] - xref[i, 2] * sc2
+            dmax2 = max(dmax2, d0 * d0 + d1 * d1 + d2 * d2)
+    return ke, dmax2
+
+
+@njit(**JIT_FAST)
+def kinetic_serial(v, w, inv_m, inv_I):
+    """Twice the kinetic energy summed in the serial kick loop's order (the same bits)."""
+    ke = 0.0
+    for i in range(v.shape[0]):
+        im = inv_m[i]
+        for d in range(3):
+            vv = v[i, d]
+            ke += vv * vv / im
+        if ROT:
+            iI = inv_I[i]
+            for d in range(3):
+                ww = w[i, d]
+                ke += ww * ww / iI
+    return ke
+
+
 @njit(**JIT_FAST)
 def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
           start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft, rec_ov, rec_slide, rec_on,
-          stiff, hw, rec_w):
+          stiff, hw, rec_w, nblk=1):
     n = x.shape[0]
     estar = prm[P_ESTAR]
     g8 = prm[P_G8]
@@ -85,6 +179,12 @@ def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
     P = 0.0
     edot = 0.0
     sq_inv_m = np.sqrt(inv_m)
+    if PAR:
+        # PAR: the pair loop's blocks and cross pairs (rebuilt with the list) and its scratch
+        nblk = max(1, min(nblk, n))
+        blk, cstart, ck, crow, inc_start, inc_c = cross_structure(start, nbj, nblk)
+        work = work_arrays(ck.shape[0], nbj.shape[0], nblk)
+    dmax2_next = -1.0   # PAR: the rebuild test's maximum, computed in the previous step's last loop
     for s in range(nsteps + 1):
         # ---------------------------------------------- neighbour list
         sc0 = box[0] / box_ref[0]
@@ -92,28 +192,38 @@ def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
         sc2 = box[2] / box_ref[2]
         smin = min(sc0, min(sc1, sc2))
         dmax2 = 0.0
-        for i in range(n):
-            d0 = x[i, 0] - xref[i, 0] * sc0
-            d1 = x[i, 1] - xref[i, 1] * sc1
-            d2 = x[i, 2] - xref[i, 2] * sc2
-            dd = d0 * d0 + d1 * d1 + d2 * d2
-            if dd > dmax2:
-                dmax2 = dd
+        if PAR:
+            dmax2 = dmax2_next if dmax2_next >= 0.0 else max_displacement2_par(x, xref, sc0, sc1, sc2)
+        else:
+            for i in range(n):
+                d0 = x[i, 0] - xref[i, 0] * sc0
+                d1 = x[i, 1] - xref[i, 1] * sc1
+                d2 = x[i, 2] - xref[i, 2] * sc2
+                dd = d0 * d0 + d1 * d1 + d2 * d2
+                if dd > dmax2:
+                    dmax2 = dd
         if smin * (sig_max + skin) - 2.0 * math.sqrt(dmax2) < sig_max:
             xw = np.empty_like(x)
-            wrap_into(x, box, periodic, xw)
             cap = nbj.shape[0]
             st2 = np.empty(n + 1, np.int64)
             j2 = np.empty(cap, np.int64)
             s2 = np.empty((cap, 3), np.int32)
-            need = build_half_list(xw, R, box, periodic, skin, st2, j2, s2)
+            if PAR:
+                wrap_into_par(x, box, periodic, xw)
+                need = build_half_list_par(xw, R, box, periodic, skin, st2, j2, s2)
+            else:
+                wrap_into(x, box, periodic, xw)
+                need = build_half_list(xw, R, box, periodic, skin, st2, j2, s2)
             if need > cap:
                 stats[S_NEED] = need
                 prm[P_DT] = dt
                 return OVERFLOW
             if FRIC:
                 h2 = np.empty((cap, 3))
-                remap_history(start, nbj, hist, st2, j2, h2)
+                if PAR:
+                    remap_history_par(start, nbj, hist, st2, j2, h2)
+                else:
+                    remap_history(start, nbj, hist, st2, j2, h2)
                 hist[:need] = h2[:need]
             start[:] = st2
             nbj[:need] = j2[:need]
@@ -122,6 +232,9 @@ def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
             xref[:] = xw
             box_ref[:] = box
             stats[S_NBUILD] += 1
+            if PAR:
+                blk, cstart, ck, crow, inc_start, inc_c = cross_structure(start, nbj, nblk)
+                work = work_arrays(ck.shape[0], nbj.shape[0], nblk)
         # ---------------------------------------------------- forces
         hdt = prm[P_PENDING]
         prm[P_PENDING] = 0.0
@@ -133,6 +246,11 @@ def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
                 estar, g8, mu, cdamp, xt, mur, weps, hdt)
         if rec:
             vir, sumfn, ncont, maxov, om2 = pairs_rec(*flat)
+        elif PAR:
+            # the virial and Σ F_n (a serial chain) only where they are used: by the servo, and as
+            # statistics after the last evaluation of the chunk (recording uses the serial loop)
+            want = SERVO or s == nsteps
+            vir, sumfn, ncont, maxov, om2 = ppairs(*flat, blk, cstart, ck, crow, inc_start, inc_c, work, want)
         else:
             vir, sumfn, ncont, maxov, om2 = pairs(*flat)
         nwall = 0
@@ -237,20 +355,26 @@ def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
         else:
             dt = dt_max
         # --------------------------------------------- kick and drift
-        ke = 0.0
-        for i in range(n):
-            im = inv_m[i]
-            for d in range(3):
-                vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
-                v[i, d] = vv
-                x[i, d] += vv * dt
-                ke += vv * vv / im
-            if ROT:
-                iI = inv_I[i]
+        if PAR:
+            ke, dmax2_next = kick_drift_par(x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, xref, box,
+                                            box_ref)
+            if s == nsteps - 1 and math.isfinite(ke):
+                ke = kinetic_serial(v, w, inv_m, inv_I)   # the statistic: the serial loop's sum
+        else:
+            ke = 0.0
+            for i in range(n):
+                im = inv_m[i]
                 for d in range(3):
-                    ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
-                    w[i, d] = ww
-                    ke += ww * ww / iI
+                    vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
+                    v[i, d] = vv
+                    x[i, d] += vv * dt
+                    ke += vv * vv / im
+                if ROT:
+                    iI = inv_I[i]
+                    for d in range(3):
+                        ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
+                        w[i, d] = ww
+                        ke += ww * ww / iI
         if not math.isfinite(ke):
             prm[P_DT] = dt
             return NONFINITE
@@ -263,10 +387,13 @@ def chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
                 err = -1.0
             edot = edot_max * err
             sc = 1.0 + edot * dt
-            for i in range(n):
-                x[i, 0] *= sc
-                x[i, 1] *= sc
-                x[i, 2] *= sc
+            if PAR:
+                dmax2_next = scale_par(x, sc, xref, box, box_ref)
+            else:
+                for i in range(n):
+                    x[i, 0] *= sc
+                    x[i, 1] *= sc
+                    x[i, 2] *= sc
             box[0] *= sc
             box[1] *= sc
             box[2] *= sc

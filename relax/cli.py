@@ -38,6 +38,16 @@ def parse_mu_list(text: str) -> list[float]:
     return out
 
 
+def _threads_arg(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--threads: expected an integer >= 1, got {text!r}")
+    return n
+
+
 def output_name(scene, mu: float, outdir=".") -> Path:
     """Default output path ``<outdir>/<scene name>_mu<μ:g>.h5``."""
     return Path(outdir) / f"{scene.name}_mu{format(mu, 'g')}.h5"
@@ -56,6 +66,9 @@ def add_arguments(p: argparse.ArgumentParser, series: bool = False) -> None:
     p.add_argument("--resume", action="store_true", help="continue from the output's checkpoint")
     p.add_argument("--checkpoint", default=None, help="checkpoint path (default: <output>.ckpt.npz)")
     p.add_argument("--max-steps", type=int, default=None, help="override stop.max_steps")
+    p.add_argument("--threads", type=_threads_arg, default=None,
+                   help="threads of the step kernel (default: all cores of this process's affinity from "
+                        "4000 grains on, else 1); the results are the same bits for any number")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
@@ -98,7 +111,7 @@ def run_command(args) -> int:
             with _sigterm_interrupts(RunInterrupted):
                 result = run(scene, packing.copy() if packing is not None else None, mu=mu, checkpoint=ckpt,
                              resume=args.resume, progress=not args.quiet,
-                             max_steps=args.max_steps, source=args.input)
+                             max_steps=args.max_steps, source=args.input, threads=args.threads)
         except RunInterrupted as exc:
             name = signal.Signals(exc.signum).name
             where = f" at step {exc.steps}" if exc.steps is not None else ""

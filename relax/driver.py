@@ -39,6 +39,8 @@ from hardpack.packing import Packing
 from . import _kernels_step as K
 from .checkpoint import fingerprint, packing_digest, read_checkpoint, write_checkpoint
 from .contacts import mechanical_coordination, stress_tensor
+from ._threads import resolve_threads
+from .compression import Compression
 from .engine import Engine
 from .protocols import starting_packing, unjam
 from .scene import Scene
@@ -149,7 +151,8 @@ def _say(msg: str, progress: bool) -> None:
 
 
 def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume: bool = False,
-        progress: bool = True, max_steps: int | None = None, source: str | None = None) -> Packing:
+        progress: bool = True, max_steps: int | None = None, source: str | None = None,
+        threads: int | None = None, trace: list | None = None) -> Packing:
     """Relax ``packing`` to static equilibrium under ``scene``.
 
     Parameters
@@ -179,6 +182,16 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     source : str, optional
         The packing's file name for messages (default: the path given, the
         scene's input file, or "random start").
+    threads : int, optional
+        Threads of the step kernel; default all cores of the process's affinity for
+        N ≥ :data:`relax._threads.AUTO_MIN_GRAINS` grains, else 1; capped at numba's pool
+        (``NUMBA_NUM_THREADS``).  The results are the same bits for any number, so it is
+        not part of the checkpoint's fingerprint: a run may resume with another number.
+    trace : list, optional
+        If given, one dict per chunk boundary is appended: ``steps``, ``wall_s``, ``phi``,
+        ``P_pa``, ``contacts_per_grain`` (2 N_c / N, rattlers included), ``force_ratio``,
+        ``ke_ratio``, ``stage`` (of :class:`relax.compression.Compression`) — where the steps
+        of a run go (``benchmarks/bench_rlp_protocol.py``).
 
     Returns
     -------
@@ -233,7 +246,8 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     phi_input = packing.packing_fraction
     if scene.protocol == "rcp":
         positions, box = unjam(positions, box, packing.radii, float(params["protocol.unjam_dphi"]))
-    engine = Engine(positions, packing.radii, box, scene.effects, params, mat, length_scale, mu, sort=True)
+    engine = Engine(positions, packing.radii, box, scene.effects, params, mat, length_scale, mu, sort=True,
+                    threads=resolve_threads(threads, packing.n))
     shake = float(params.get("protocol.shake", 0.0))
     if shake > 0 and engine.servo and not resume:
         # RCP-line unjamming: random velocities, rms shake * sqrt(P_target / rho) per component
@@ -246,6 +260,7 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     fp = fingerprint({k: v for k, v in params.items() if not k.startswith(_FP_EXCLUDE)}, mu, n,
                      inputs=f"{digest}|chunk={CHUNK_STEPS}")
     spent_before = 0.0
+    resumed_compression = None
     if resume:
         if checkpoint is None:
             raise ValueError("resume: needs a checkpoint path")
@@ -262,6 +277,7 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
         except (KeyError, ValueError) as exc:
             raise ValueError(f"{checkpoint}: cannot resume from it ({exc}); delete it or drop --resume") from None
         spent_before = float(header.get("wall_time_s", 0.0))
+        resumed_compression = header.get("compression")
         _say(f"relax: resumed from {checkpoint} at step {engine.steps}", progress)
 
     force_tol = float(params["stop.force_tol"])
@@ -274,10 +290,15 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     pr_every = float(params["output.progress_interval"])
     p_target = engine.prm[K.P_PT]
     dbar = 2.0 * float(engine.R.mean())
+    ctl = Compression(scene, engine, dbar, p_tol)
+    if resume:
+        ctl.restore(resumed_compression)
+    if engine.servo:
+        p_target = ctl.pt  # a preload stage's prm holds the preload pressure, not the target
 
     def header():
         return {"fingerprint": fp, "input_digest": digest, "chunk_steps": CHUNK_STEPS, "scene": scene.path,
-                "mu": mu, "n": n, "steps": engine.steps,
+                "mu": mu, "n": n, "steps": engine.steps, "compression": ctl.state(),
                 "wall_time_s": spent_before + time.perf_counter() - t_start}
 
     def measures():
@@ -297,7 +318,12 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
                 # a chunk boundary: everything below reads the state and decides from it alone,
                 # except the wall clock, which only says whether to print or checkpoint now
                 fr, ke_ratio, perr, _ = measures()
-                if engine.steps >= min_steps and fr < force_tol and ke_ratio < ke_tol and perr < p_tol:
+                if trace is not None:
+                    trace.append({"steps": engine.steps, "wall_s": time.perf_counter() - t_start, "phi": engine.phi,
+                                  "P_pa": engine.pressure_red * mat.shear_modulus,
+                                  "contacts_per_grain": 2.0 * float(engine.stats[K.S_NC]) / n,
+                                  "force_ratio": fr, "ke_ratio": ke_ratio, "stage": ctl.stage})
+                if ctl.stage != "preload" and engine.steps >= min_steps and fr < force_tol and ke_ratio < ke_tol and perr < p_tol:
                     converged, reason = True, "converged"
                     break
                 if engine.steps >= max_steps:
@@ -319,6 +345,7 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
                 if checkpoint is not None and now - last_ck >= ck_every:
                     last_ck = now
                     write_checkpoint(checkpoint, engine.state_arrays(), header())
+                ctl.update(engine, fr < force_tol and ke_ratio < ke_tol)
                 engine.step(min(CHUNK_STEPS - engine.steps % CHUNK_STEPS, max_steps - engine.steps))
         except KeyboardInterrupt as exc:
             # RunInterrupted comes at a chunk boundary; a bare KeyboardInterrupt (a handler of the
@@ -335,6 +362,7 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     fr, ke_ratio, perr, ke = measures()
     wall = spent_before + time.perf_counter() - t_start
     out = _result(scene, packing, engine, mu, converged, reason, fr, ke, wall, length_scale, phi_input)
+    out.info.update(ctl.info(mat.shear_modulus))
     _say(f"relax: {reason} after {engine.steps} steps, {wall:.1f} s: phi={out.packing_fraction:.5f} "
          f"Z={out.info['Z']:.4f} P={out.info['pressure']:.4g} Pa rattlers={out.info['n_rattlers']}", progress)
     return out
@@ -364,7 +392,7 @@ def _result(scene, packing, engine: Engine, mu, converged, reason, fr, ke, wall,
         "pressure": pressure, "stress": stress,
         "target_pressure": float(scene.params.get("effects.pressure.target", float("nan"))),
         "converged": bool(converged), "stop_reason": reason, "steps": int(engine.steps),
-        "wall_time_s": float(wall), "ke_per_grain": float(ke * engine.energy_j),
+        "wall_time_s": float(wall), "threads": int(engine.threads), "ke_per_grain": float(ke * engine.energy_j),
         "max_unbalanced_force_ratio": float(fr), "length_scale_m": float(length_scale),
         "time_unit_s": float(engine.tau_s), "simulated_time_s": float(engine.prm[K.P_TIME] * engine.tau_s),
         "phi": float(engine.phi), "phi_input": float(phi_input), "n_contacts": int(table["i"].shape[0]),

@@ -72,10 +72,14 @@ class Engine:
     material : relax.material.Material
     length_scale_m : float
         Metres per length unit.
+    threads : int
+        Threads of the step kernel (≥ 1, within numba's pool; see :mod:`relax._threads`).
+        1 runs the serial kernel; more run the multi-threaded one, whose results are the
+        serial kernel's bit for bit, so the number is not part of the state.
     """
 
     def __init__(self, positions, radii, box, effects, params, material, length_scale_m, mu: float,
-                 sort: bool = False):
+                 sort: bool = False, threads: int = 1):
         self.effects = frozenset(effects)
         n = positions.shape[0]
         # optional spatial ordering of the grains (cells of one diameter, like LAMMPS' atom sorting):
@@ -126,9 +130,11 @@ class Engine:
         self.hw = np.zeros((n, 2, 2)) if (self.fric and self.grav) else np.zeros((0, 2, 2))
         self.stats = np.zeros(K.N_STATS)
         self.prm = self._make_prm(params)
-        self.kernel = K.make_chunk(self.fric, self.roll, NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
-                                   "background_damping" in self.effects, "local_damping" in self.effects,
-                                   self.servo, self.grav)
+        self.threads = 1
+        self._kernel_args = (self.fric, self.roll, NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
+                             "background_damping" in self.effects, "local_damping" in self.effects,
+                             self.servo, self.grav)
+        self.set_threads(threads)
         self.steps = 0
         self.rebuild()
         self._empty3 = np.zeros((0, 3))
@@ -192,6 +198,17 @@ class Engine:
         prm[K.P_SKIN] = self.skin
         prm[K.P_WEPS] = 1e-12
         return prm
+
+    def set_threads(self, threads: int) -> None:
+        """Run the following steps on ``threads`` threads (1: the serial kernel); the results do not change."""
+        if isinstance(threads, bool) or int(threads) != threads or threads < 1:
+            raise ValueError(f"threads: expected an integer >= 1, got {threads!r}")
+        from ._threads import numba_pool
+        threads = min(int(threads), numba_pool())
+        self.threads = threads
+        #: blocks of the multi-threaded pair loop (one per thread; any number gives the same bits)
+        self.blocks = threads
+        self.kernel = K.make_chunk(*self._kernel_args, par=threads > 1)
 
     # --------------------------------------------------------------- lists
     def rebuild(self) -> None:
@@ -263,10 +280,16 @@ class Engine:
                 self.rec_w = np.zeros((self.n, 2, 6)) if self.grav else self._emptyw
             else:
                 rec = (self._empty3, self._empty3, self._empty1, self._emptyb, self._emptyb)
-            code = self.kernel(self.x, self.v, self.w, self.f, self.tq, self.R, self.inv_m, self.inv_I,
-                               self.box, self.box_ref, self.xref, self.periodic, self.start, self.nbj,
-                               self.nbs, self.hist, self.prm, self.stats, remaining, record, *rec, self.stiff,
-                               self.hw, self.rec_w if record else self._emptyw)
+            args = (self.x, self.v, self.w, self.f, self.tq, self.R, self.inv_m, self.inv_I,
+                    self.box, self.box_ref, self.xref, self.periodic, self.start, self.nbj,
+                    self.nbs, self.hist, self.prm, self.stats, remaining, record, *rec, self.stiff,
+                    self.hw, self.rec_w if record else self._emptyw)
+            if self.threads > 1:
+                from ._threads import numba_threads
+                with numba_threads(self.threads):
+                    code = self.kernel(*args, self.blocks)
+            else:
+                code = self.kernel(*args)
             if code == K.OK:
                 break
             if code == K.OVERFLOW:

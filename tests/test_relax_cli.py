@@ -47,6 +47,19 @@ def test_series_and_exit_status(tmp_path):
     assert r.returncode == 2 and "--mu" in r.stderr
 
 
+def test_threads_option(tmp_path):
+    exe = Path(sys.executable).parent / "coordinon"
+    r = subprocess.run([str(exe), "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "0.5", "--input", str(LS),
+                        "-o", str(tmp_path / "a.h5"), "--max-steps", "200", "--threads", "2", "-q"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 3, r.stderr
+    from relax._threads import numba_pool
+    assert read(tmp_path / "a.h5").info["threads"] == min(2, numba_pool())
+    r = subprocess.run([str(exe), "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--threads", "0"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "--threads" in r.stderr
+
+
 def _relax(*args, timeout=600):
     return subprocess.run([sys.executable, "-m", "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--mu", "0.1",
                            "--input", str(ROOT / "data_small" / "ls_n300_s1.h5"), "-q", *map(str, args)],

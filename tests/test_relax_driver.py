@@ -155,14 +155,20 @@ def test_rcp_line_series(name):
 
 @pytest.mark.slow
 def test_rlp_line_series():
-    """RLP line, N = 1000 (scene default): Z and φ fall with μ; at μ ≥ 1 φ ≤ 0.60 and Z ≤ 4.7."""
+    """RLP line, N = 1000 (scene default): Z and φ fall with μ; at μ = 1 the packing is static
+    (the scene's force, kinetic-energy and pressure criteria) with Z ≤ 4.3, near the G-line Z = 4,
+    and φ at least 0.05 below the RCP line (issue 13; measured Z = 4.10, φ = 0.566)."""
+    from compare.theory import PHI_RCP
+
     mus = [0.0, 0.1, 1.0]
     runs = [relax.run(RLP, None, mu=mu, progress=False) for mu in mus]
     Z = np.array([r.info["Z"] for r in runs])
     phi = np.array([r.packing_fraction for r in runs])
     assert all(r.info["converged"] for r in runs)
     assert np.all(np.diff(Z) < 0) and np.all(np.diff(phi) < 0)
-    assert phi[-1] <= 0.60 and Z[-1] <= 4.7
+    last = runs[-1].info
+    assert last["max_unbalanced_force_ratio"] < 1e-3 and abs(last["pressure"] / 1e4 - 1.0) < 0.01
+    assert Z[-1] <= 4.3 and phi[-1] <= PHI_RCP - 0.05
 
 
 def test_result_does_not_depend_on_the_clock(tmp_path, monkeypatch, capsys):

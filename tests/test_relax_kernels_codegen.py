@@ -62,11 +62,11 @@ def test_fresh_cache_dir_compiles_once(tmp_path):
     and both pair loops, the second none (the generated sources also live in that folder)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     first = _relax_kernels(_compiled(env))
-    assert {"_coordinon_kernel_step_f1r0d2b0l1s1g0.chunk", "_coordinon_kernel_pairs_f1r0d2c0.pair_forces",
+    assert {"_coordinon_kernel_step_f1r0d2b0l1s1g0p0.chunk", "_coordinon_kernel_pairs_f1r0d2c0.pair_forces",
             "_coordinon_kernel_pairs_f1r0d2c1.pair_forces"} <= set(first)
     assert _compiled(env) == []
     assert sorted(p.name for p in (tmp_path / "coordinon_kernels").glob("*.py")) == [
-        "pairs_f1r0d2c0.py", "pairs_f1r0d2c1.py", "step_f1r0d2b0l1s1g0.py"]
+        "pairs_f1r0d2c0.py", "pairs_f1r0d2c1.py", "step_f1r0d2b0l1s1g0p0.py"]
 
 
 def test_generated_text_is_the_template_with_its_flags():
@@ -102,6 +102,6 @@ def test_a_changed_source_rewrites_the_generated_module(tmp_path, monkeypatch):
 
 def test_make_chunk_returns_the_generated_kernel():
     chunk = K.make_chunk(True, False, 2, False, True, True, False)
-    mod = sys.modules["_coordinon_kernel_step_f1r0d2b0l1s1g0"]
+    mod = sys.modules["_coordinon_kernel_step_f1r0d2b0l1s1g0p0"]
     assert chunk is mod.chunk and (mod.FRIC, mod.LOCAL, mod.SERVO, mod.BG, mod.GRAV) == (True, True, True,
                                                                                         False, False)
