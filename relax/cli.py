@@ -53,7 +53,7 @@ def output_name(scene, mu: float, outdir=".") -> Path:
     return Path(outdir) / f"{scene.name}_mu{format(mu, 'g')}.h5"
 
 
-def add_arguments(p: argparse.ArgumentParser, series: bool = False) -> None:
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="scene file (TOML) or built-in scene name, e.g. rcp-line or scenes/rcp-line.toml "
                                  "(`coordinon scenes` lists the built-in ones)")
     p.add_argument("--mu", type=parse_mu_list, default=None,
@@ -178,7 +178,7 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser(prog="python -m relax",
                                 description="Relax a packing at one or several friction coefficients μ.")
-    add_arguments(p, series=True)
+    add_arguments(p)
     args = p.parse_args(argv)
     try:
         return run_command(args)

@@ -39,7 +39,7 @@ def test_first_event_is_the_earliest_pair_collision(n, gamma, size_ratio):
     assert t == pytest.approx(ref, rel=1e-9)
 
 
-def test_small_box_image_scan_agrees_with_cells():
+def test_small_box_image_scan_runs_without_overlaps():
     """A 3-sphere box (all-images scan) runs without overlaps."""
     st = init(3, seed=1, phi_init=0.2)
     use, nc, clen, nimg = _grid(st.box, 2 * (0.6 + SKIN), 3)
