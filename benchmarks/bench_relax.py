@@ -183,23 +183,7 @@ def bench_lammps(p: Packing, mu: float, steps: int, dt_s: float, style: str):
         data = Path(tmp) / "p.data"
         write_lammps_data(si, data, density=MAT.density)
         lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-        E = MAT.young_modulus
-        nu = MAT.poisson_ratio
-        estar = E / (2 * (1 - nu * nu))
-        d = 2 * float(si.radii.mean())
-        cmds = ["units si", "atom_style sphere", "boundary p p p", "comm_modify vel yes",
-                f"read_data {data}", f"neighbor {0.1 * d!r} bin", "neigh_modify delay 0 every 1 check yes"]
-        if style == "granular":
-            tang = (f"tangential mindlin NULL 1.0 {mu}" if mu > 0 else "tangential linear_nohistory 1.0 0.0")
-            cmds += ["pair_style granular",
-                     f"pair_coeff * * hertz/material {E!r} {E_RESTITUTION} {nu} {tang} damping tsuji"]
-        else:
-            kn = 4.0 / 3.0 * estar
-            m = MAT.density * math.pi / 6 * d ** 3
-            gamma_n = 1e5   # 1/s: mild viscous normal damping (m_eff γ_n v_n), of little effect on cost
-            cmds += [f"pair_style gran/hertz/history {kn!r} {2.0 / 7.0 * kn!r} {gamma_n!r} {0.5 * gamma_n!r} {mu} 1",
-                     "pair_coeff * *"]
-        cmds += ["fix 1 all nve/sphere", f"timestep {dt_s!r}", "thermo 0", "run 10"]
+        cmds = lammps_commands(data, mu, dt_s, style, 2 * float(si.radii.mean()))
         for c in cmds:
             lmp.command(c)
         t0, c0 = time.perf_counter(), time.process_time()
@@ -224,7 +208,7 @@ def lammps_commands(data: Path, mu: float, dt_s: float, style: str, d: float) ->
                  f"pair_coeff * * hertz/material {E!r} {E_RESTITUTION} {nu} {tang} damping tsuji"]
     else:
         kn = 4.0 / 3.0 * estar
-        gamma_n = 1e5
+        gamma_n = 1e5   # 1/s: mild viscous normal damping (m_eff γ_n v_n), of little effect on cost
         cmds += [f"pair_style gran/hertz/history {kn!r} {2.0 / 7.0 * kn!r} {gamma_n!r} {0.5 * gamma_n!r} {mu} 1",
                  "pair_coeff * *"]
     return cmds + ["fix 1 all nve/sphere", f"timestep {dt_s!r}", "thermo 0", "run 10"]
