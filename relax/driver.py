@@ -152,7 +152,8 @@ def _say(msg: str, progress: bool) -> None:
 
 def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume: bool = False,
         progress: bool = True, max_steps: int | None = None, source: str | None = None,
-        threads: int | None = None, trace: list | None = None) -> Packing:
+        threads: int | None = None, trace: list | None = None,
+        max_wall_time: float | None = None) -> Packing:
     """Relax ``packing`` to static equilibrium under ``scene``.
 
     Parameters
@@ -179,6 +180,10 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
         Override ``stop.max_steps`` (e.g. to simulate an interrupted run in tests).
         A multiple of :data:`CHUNK_STEPS` keeps the chunk grid of the
         uninterrupted run, so that resuming gives its bits.
+    max_wall_time : float, optional
+        Override ``stop.max_wall_time`` in seconds (``math.inf``: no wall-clock stop, so
+        only the deterministic ``max_steps`` can end an unconverged run; used by the
+        N = 10⁴ sweep, whose runs may take longer than the scene's hour on a loaded machine).
     source : str, optional
         The packing's file name for messages (default: the path given, the
         scene's input file, or "random start").
@@ -285,7 +290,9 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     p_tol = float(params["stop.pressure_tol"])
     max_steps = int(params["stop.max_steps"] if max_steps is None else max_steps)
     min_steps = int(params["stop.min_steps"])
-    max_wall = float(params["stop.max_wall_time"])
+    max_wall = float(params["stop.max_wall_time"] if max_wall_time is None else max_wall_time)
+    if not max_wall > 0:
+        raise ValueError(f"max_wall_time = {max_wall_time!r}: must be a number of seconds > 0 (math.inf for none)")
     ck_every = float(params["output.checkpoint_interval"])
     pr_every = float(params["output.progress_interval"])
     p_target = engine.prm[K.P_PT]
