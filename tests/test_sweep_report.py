@@ -20,8 +20,9 @@ class Events:
         self.lines.append(text)
 
 
-def index_row(rid, kind, status, analysis):
-    return {"id": rid, "kind": kind, "status": status, "path": f"packings/{rid}.h5", "analysis": analysis}
+def index_row(rid, kind, status, analysis, mu=None):
+    return {"id": rid, "kind": kind, "status": status, "path": f"packings/{rid}.h5", "analysis": analysis,
+            "n": 256, "seed": 1, "mu": mu}
 
 
 def test_rows_of_finished_relaxations_with_the_file_and_nan_restored(tmp_path):
@@ -54,7 +55,7 @@ def test_report_uses_the_index_rows_and_analyses_no_file_again(tmp_path, rng, mo
         p.set_contacts({"i": i, "j": j, "fn": rij})          # a force network, as relaxed packings carry
         rid = f"rcp_n256_s1_mu{k}"
         p.write(tmp_path / "packings" / f"{rid}.h5")
-        rows.append(index_row(rid, "rcp", "done", json_clean(analyze(p, progress=False, dr=0.05))))
+        rows.append(index_row(rid, "rcp", "done", json_clean(analyze(p, progress=False, dr=0.05)), mu=float(k)))
 
     def refuse(*args, **kwargs):
         raise AssertionError("the sweep report analysed a packing again")
@@ -73,3 +74,8 @@ def test_report_uses_the_index_rows_and_analyses_no_file_again(tmp_path, rng, mo
         [{k: v for k, v in r["analysis"].items() if k != "file"} for r in rows]
     assert table[0]["Z_source"] == "forces" and table[0]["dr"] == 0.05
     assert "Snapshots skipped: no snapshots in this test" in (dest / "index.html").read_text()
+    # the seed averages beside it: one group per (N, line, μ), the mean of the index's φ
+    summary = json.loads((dest / "summary.json").read_text())
+    groups = {(r["n"], r["kind"], r["mu"]) for r in rows}
+    assert len(summary) == len(groups)
+    assert (dest / "summary.md").read_text().startswith("| N | line | μ |")

@@ -58,6 +58,10 @@ def draw_report(outdir: Path, rows, prog, analysis_options: dict):
     dest.mkdir(exist_ok=True)
     try:
         write_report(paths, dest, rows=analysed, progress=prog.enabled, **analysis_options)
+        if analysed is not None:
+            from compare.sweep.summary import write_summary
+
+            write_summary(dest, rows)   # mean ± s.e. over seeds per (N, line, μ)
     except Exception as exc:
         text = f"{type(exc).__name__}: {exc}"
         prog.event(f"report FAILED: {text}")
