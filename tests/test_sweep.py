@@ -436,3 +436,33 @@ def test_interrupted_sweep_says_how_to_continue(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert "interrupted" in err and str(out) in err
     assert f"continue with: coordinon sweep {path} -o '{out}' --resume" in err
+
+
+def test_pipeline_run_continues_from_its_checkpoint_bit_for_bit(tmp_path):
+    """A relaxation cut off (here by max_steps, as a sweep stopped mid-run would be) continues
+    from the run's checkpoint to the same bits as the uninterrupted run; a checkpoint that
+    cannot be read is set aside and the run starts afresh, to the same bits."""
+    import dataclasses
+
+    from compare.sweep import load_sweep
+    from compare.sweep.runs import _run_with_checkpoint, checkpoint_path, pipeline_runner
+
+    root = Path(__file__).resolve().parents[1]
+    spec = next(s for s in expand_runs(load_sweep(root / "sweeps" / "smoke.toml")) if s.id == "rlp_n300_s1_mu1")
+    short, full = (dataclasses.replace(spec, options={"max_steps": m}) for m in (400, 800))
+    ck = tmp_path / "run.ck"
+    cut = pipeline_runner(short, checkpoint=ck)
+    assert cut.info["steps"] == 400 and not cut.info["converged"] and ck.exists()
+    resumed = pipeline_runner(full, checkpoint=ck)
+    straight = pipeline_runner(full)
+    assert resumed.info["steps"] == straight.info["steps"] == 800
+    assert_allclose(resumed.positions, straight.positions, rtol=0, atol=0)
+    assert_allclose(resumed.contacts["fn"], straight.contacts["fn"], rtol=0, atol=0)
+
+    damaged = Path(checkpoint_path(tmp_path, full))
+    damaged.parent.mkdir(parents=True, exist_ok=True)
+    damaged.write_bytes(b"not a checkpoint")
+    with pytest.warns(RuntimeWarning, match="could not resume from .*started the run afresh"):
+        fresh = _run_with_checkpoint(pipeline_runner, full, tmp_path)
+    assert Path(str(damaged) + ".stale").read_bytes() == b"not a checkpoint"
+    assert_allclose(fresh.positions, straight.positions, rtol=0, atol=0)

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import inspect
 import os
 import socket
 import time
+import warnings
 from typing import Callable
 
 from .config import DEFAULT_RUNNER
@@ -24,7 +26,7 @@ from .index import inspect_run, json_clean, mu_json, row_from_info, run_path
 from .plan import RunSpec, file_hash
 
 
-def pipeline_runner(spec: RunSpec):
+def pipeline_runner(spec: RunSpec, checkpoint=None):
     """The real pipeline for one run.
 
     ``ls``: ``hardpack.generate(n, seed, **[generator])``, a jammed LS packing.
@@ -35,6 +37,11 @@ def pipeline_runner(spec: RunSpec):
     Parameters
     ----------
     spec : RunSpec
+    checkpoint : path, optional
+        The run's checkpoint file.  If it exists the run continues from it (bit for bit as
+        the uninterrupted run; both stages check that it belongs to this run); else it is
+        written as the run goes, on the stage's own schedule, so that a sweep stopped in the
+        middle of an hour-long run loses at most the last interval of it.
 
     Returns
     -------
@@ -42,8 +49,9 @@ def pipeline_runner(spec: RunSpec):
     """
     import hardpack
 
+    ck = {} if checkpoint is None else {"checkpoint": checkpoint, "resume": os.path.exists(checkpoint)}
     if spec.kind == "ls":
-        return hardpack.generate(n=spec.n, seed=spec.seed, progress=False, **spec.options)
+        return hardpack.generate(n=spec.n, seed=spec.seed, progress=False, **ck, **spec.options)
     import relax
 
     scene = relax.Scene.from_toml(spec.scene)
@@ -57,7 +65,37 @@ def pipeline_runner(spec: RunSpec):
                              "(input.phi, the initial packing fraction); the sweep sets input.n and input.seed")
         scene = dataclasses.replace(scene, n=spec.n, seed=spec.seed, input_packing=None)
         packing = None
-    return relax.run(scene, packing, mu=spec.mu_value, progress=False, **spec.options)
+    return relax.run(scene, packing, mu=spec.mu_value, progress=False, **ck, **spec.options)
+
+
+def checkpoint_path(outdir, spec: RunSpec) -> str:
+    """``<outdir>/checkpoints/<id>-<key>.ck``: a run's checkpoint (the key in the name, so that
+    a run whose inputs changed never meets the checkpoint of its former self)."""
+    return os.path.join(str(outdir), "checkpoints", f"{spec.id}-{spec.key}.ck")
+
+
+def _accepts_checkpoint(runner: Callable) -> bool:
+    try:
+        return "checkpoint" in inspect.signature(runner).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def _run_with_checkpoint(runner: Callable, spec: RunSpec, outdir) -> object:
+    """Call ``runner(spec, checkpoint=...)``; a checkpoint it cannot resume from (written by
+    another coordinon version, or damaged) is set aside as ``.stale`` and the run starts afresh."""
+    ck = checkpoint_path(outdir, spec)
+    os.makedirs(os.path.dirname(ck), exist_ok=True)
+    try:
+        packing = runner(spec, checkpoint=ck)
+    except (ValueError, OSError, KeyError) as exc:
+        if not os.path.exists(ck):
+            raise
+        os.replace(ck, ck + ".stale")
+        warnings.warn(f"run {spec.id}: could not resume from {ck} ({type(exc).__name__}: {exc}); "
+                      f"kept it as {ck}.stale and started the run afresh", RuntimeWarning, stacklevel=2)
+        packing = runner(spec, checkpoint=ck)
+    return packing
 
 
 def copy_packing(spec: RunSpec):
@@ -155,7 +193,10 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
     t0 = time.perf_counter()
     if spec.kind == "ls" and spec.source is not None:
         runner = copy_packing  # [generator] packing: the shipped file, not a generated one
-    packing = runner(spec)
+    if _accepts_checkpoint(runner):
+        packing = _run_with_checkpoint(runner, spec, outdir)
+    else:
+        packing = runner(spec)
     from hardpack import Packing
 
     if not isinstance(packing, Packing):
@@ -177,6 +218,9 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
         "sweep_analysis": analysis, "sweep_status": "done",
     })
     packing.write(path)
+    ck = checkpoint_path(outdir, spec)
+    if os.path.exists(ck):   # an unconverged relaxation keeps its checkpoint; the run is finished now
+        os.remove(ck)
     return row_from_info(spec, packing.info, outdir)
 
 
