@@ -78,7 +78,11 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
 
     A run is submitted once the runs it depends on have finished (the client
     keeps the dependency graph: the tasks exchange files, not data, so every
-    task is a root task that the scheduler may place on any worker).
+    task is a root task that the scheduler may place on any worker).  Runs start in the
+    plan's order (LS packings, then N, seed, line, μ; :func:`compare.sweep.plan.expand_runs`):
+    each task's Dask ``priority`` is its rank from the end, because without it the scheduler
+    started the *last* submitted runs first (seed 3's μ = ∞ RLP runs, the longest, on the
+    paper-n10000 sweep), so that hours passed before a single line had a point.
     """
     from distributed import wait
 
@@ -88,6 +92,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
     todo_ids = {x.id for x in todo}
     ended: dict[str, str] = {}          # id -> "finished" / "error" / ..., for runs of this invocation
     waiting = list(todo)                # not submitted yet
+    rank = {x.id: len(todo) - k for k, x in enumerate(todo)}   # Dask: a higher priority runs first
     pending: set = set()
     by_key: dict = {}
     n_workers = len(client.scheduler_info().get("workers", {})) or 1
@@ -108,7 +113,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
                 spec = s.with_inputs(**{"ls": paths[d] for d in s.depends})
                 fut = client.submit(execute_run, spec, runner, analyzer, config.analysis_options, str(outdir),
                                     event_topic=topic, key=f"{s.id}-{token}", pure=False,
-                                    retries=config.dask["retries"])
+                                    retries=config.dask["retries"], priority=rank[s.id])
                 by_key[fut.key] = s
                 pending.add(fut)
             else:
