@@ -213,25 +213,20 @@ def decompress(engine, scene, mu, targets=(1e3, 1e2, 1e1), max_steps=300_000, I=
 
 def one(name, spec):
     import relax
-    from relax import driver
 
     setname, mu, n, seed, over, opt = spec
     scene = _scene(mu, n, seed, over)
     trace = []
     keep = {}
-    orig = driver._result
-
-    def grab(scene_, packing, engine, *a, **k):
-        keep["engine"] = engine
-        return orig(scene_, packing, engine, *a, **k)
-
-    driver._result = grab
     t0 = time.perf_counter()
     c0 = time.process_time()
-    out = relax.run(scene, progress=False, trace=trace)
+    # relax.run in its three steps, to keep the engine for the decompression test below
+    state = relax.init(scene)
+    relax.advance(state, progress=False, trace=trace)
+    out = relax.to_packing(state)
+    keep["engine"] = state.engine
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
-    driver._result = orig
     info = out.info
     pt = float(scene.params["effects.pressure.target"])
     rec = {"name": name, "set": setname, "mu": mu, "n": n, "seed": seed, "overrides": over,

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
+# the number check is shared with hardpack and relax; importable from here as before
+from hardpack.validate import check_positive  # noqa: F401
 
 
 def as_packing(obj):
@@ -43,18 +44,6 @@ def check_distinct(packing, rel_tol: float = 1e-5) -> None:
         raise ValueError(f"positions: particles {a} and {b} coincide (centres closer than {eps:.3g} = "
                          f"{rel_tol:g} × mean spacing; {pairs.shape[0]} such pair(s)); "
                          "remove duplicate particles before analysis")
-
-
-def check_positive(name: str, value, allow_zero: bool = False) -> float:
-    """Validate a finite positive (or non-negative) scalar parameter."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a number, got {value!r}") from None
-    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name}: must be finite and {bound}, got {value!r}")
-    return v
 
 
 class NotComputedError(AttributeError):

@@ -11,6 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+# the wraps and the minimum image live with the other geometry primitives; importable from here as before
+from .geometry import minimum_image, wrap  # noqa: F401
+
+__all__ = ["as_box", "minimum_image", "wrap"]
+
 
 def as_box(lengths) -> np.ndarray:
     """Validate box lengths and return them as a float64 array of shape (3,).
@@ -33,29 +38,3 @@ def as_box(lengths) -> np.ndarray:
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise ValueError(f"box: edge lengths must be finite and > 0, got {arr.tolist()}")
     return arr
-
-
-def wrap(positions: np.ndarray, box: np.ndarray) -> np.ndarray:
-    """Wrap positions into ``[0, L)`` in each direction.
-
-    ``np.mod`` can return exactly ``L`` for tiny negative inputs (``-1e-17 % L
-    == L`` in floating point); those are mapped to 0 so the half-open
-    convention holds exactly.
-
-    Parameters
-    ----------
-    positions : ndarray, shape (N, 3)
-    box : ndarray, shape (3,)
-
-    Returns
-    -------
-    ndarray, shape (N, 3), float64, a new array.
-    """
-    p = np.mod(np.asarray(positions, dtype=np.float64), box)
-    p[p >= box] = 0.0
-    return p
-
-
-def minimum_image(dr: np.ndarray, box: np.ndarray) -> np.ndarray:
-    """Apply the minimum-image convention to separation vectors ``dr`` (..., 3)."""
-    return dr - box * np.round(dr / box)

@@ -10,8 +10,10 @@ file: closures built per effect set were recompiled by every process
 small module, written once from a template:
 
 - the templates are ordinary modules of this package, ``relax/_tpl_step.py``
-  and ``relax/_tpl_pairs.py``, whose first lines hold a block of flag
-  assignments (``FRIC = False`` ...) between two marker comments;
+  (the step kernel), ``relax/_tpl_pairs.py`` (the contact laws and the serial
+  pair loop) and ``relax/_tpl_ppairs.py`` (the multi-threaded pair loop), whose
+  first lines hold a block of flag assignments (``FRIC = False`` ...) between
+  two marker comments;
 - :func:`kernel_module` copies a template with that block replaced by the
   requested flags to ``<kernel dir>/<kind>_<flags>.py`` (only if the text
   differs from what is there, atomically, so concurrent processes agree and
@@ -19,7 +21,7 @@ small module, written once from a template:
   imports it.  numba then caches its functions like any other module's.
 
 The generated text also carries a hash of every source the kernels depend on
-(the templates, the neighbour-list kernels, the numba flags): numba's cache
+(the templates, the neighbour-list and geometry kernels, the numba flags): numba's cache
 checks only the time stamp of the file that defines a function, not of the
 functions it calls, so a change in any of those sources rewrites the
 generated files and thereby invalidates their cache entries.
@@ -41,9 +43,10 @@ from pathlib import Path
 _HERE = Path(__file__).resolve().parent
 _BEGIN = "# ---- effect flags (begin): relax._kernels_codegen replaces this block ----"
 _END = "# ---- effect flags (end) ----"
-# sources whose change must invalidate the cached kernels (package/file)
-_DEPENDS = ("relax/_tpl_step.py", "relax/_tpl_pairs.py", "relax/_tpl_ppairs.py", "relax/_kernels_neighbors.py",
-            "relax/_kernels_step.py", "relax/_kernels_codegen.py", "hardpack/_numba.py")
+# sources whose change must invalidate the cached kernels (package/glob pattern): the templates, the
+# kernels they call (the neighbour list, hardpack's geometry primitives), the argument tuples, the flags
+_DEPENDS = ("relax/_tpl_*.py", "relax/_kernels_*.py", "hardpack/_numba.py", "hardpack/geometry.py",
+            "hardpack/_geometry*.py")
 # flags of each kernel kind, in file-name order: (name, letter)
 _FLAGS = {
     "step": (("FRIC", "f"), ("ROLL", "r"), ("DMODE", "d"), ("BG", "b"), ("LOCAL", "l"), ("SERVO", "s"),
@@ -64,10 +67,11 @@ def _sources_hash() -> str:
 
         roots = {"relax": _HERE, "hardpack": Path(hardpack.__file__).resolve().parent}
         h = hashlib.sha256()
-        for rel in _DEPENDS:
-            pkg, name = rel.split("/")
-            h.update(rel.encode())
-            h.update((roots[pkg] / name).read_bytes())
+        for pattern in _DEPENDS:
+            pkg, name = pattern.split("/")
+            for path in sorted(roots[pkg].glob(name)):
+                h.update(f"{pkg}/{path.name}".encode())
+                h.update(path.read_bytes())
         _HASH = h.hexdigest()[:20]
     return _HASH
 
@@ -154,8 +158,9 @@ def kernel_module(kind: str, **flags):
     Returns
     -------
     module
-        ``step``: defines ``chunk``; ``pairs``: ``pair_forces`` and ``normal_eta``;
-        ``ppairs``: the multi-threaded ``pair_forces``, ``cross_structure``, ``work_arrays``.
+        ``step``: defines ``chunk``; ``pairs``: ``pair_forces`` and the inlined laws
+        ``pair_law``, ``wall_law``, ``normal_eta``; ``ppairs``: the multi-threaded
+        ``pair_forces``, ``cross_structure``, ``work_arrays``.
     """
     spec_flags = _FLAGS[kind]
     names = {name.lower() for name, _ in spec_flags}

@@ -13,22 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+# the wraps (re-exported for the step kernels) and the cell grid are hardpack's shared primitives
 from hardpack._numba import JIT
-
-
-@njit(**JIT)
-def wrap_into(x, box, periodic, out):
-    """Copy ``x`` (N,3) into ``out`` wrapped into [0, L) along periodic axes."""
-    n = x.shape[0]
-    for i in range(n):
-        for d in range(3):
-            v = x[i, d]
-            if periodic[d]:
-                L = box[d]
-                v = v - L * np.floor(v / L)
-                if v >= L:
-                    v = 0.0
-            out[i, d] = v
+from hardpack.geometry import NO_CAP, cell_list, grid_counts, wrap_into, wrap_into_par  # noqa: F401
 
 
 @njit(**JIT, inline="always")
@@ -104,10 +91,9 @@ def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
         if R[i] > rmax:
             rmax = R[i]
     cut = 2.0 * rmax + skin
-    nc = np.empty(3, np.int64)
+    nc = grid_counts(box, cut, NO_CAP)
     brute = False
     for d in range(3):
-        nc[d] = max(1, int(box[d] / cut))
         if periodic[d] and nc[d] < 3:
             brute = True
     k = 0
@@ -118,21 +104,7 @@ def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
                 k = _add_if_near(i, j, x, R, box, periodic, skin, nbj, nbs, k)
         start[n] = k
         return k
-    ncell = nc[0] * nc[1] * nc[2]
-    head = np.full(ncell, -1, np.int64)
-    nxt = np.empty(n, np.int64)
-    cidx = np.empty((n, 3), np.int64)
-    for i in range(n):
-        for d in range(3):
-            c = int(x[i, d] / box[d] * nc[d])
-            if c < 0:
-                c = 0
-            elif c >= nc[d]:
-                c = nc[d] - 1
-            cidx[i, d] = c
-        c = (cidx[i, 0] * nc[1] + cidx[i, 1]) * nc[2] + cidx[i, 2]
-        nxt[i] = head[c]
-        head[c] = i
+    head, nxt, cidx = cell_list(x, box, nc)
     for i in range(n):
         start[i] = k
         for a in range(-1, 2):
@@ -186,21 +158,6 @@ def remap_history(start_old, nbj_old, hist_old, start_new, nbj_new, hist_new):
 # The same lists, entry for entry (each row is searched exactly as build_half_list does it), built
 # on numba's threads: a count pass and a fill pass over the rows, in parallel, around a prefix sum.
 
-@njit(**JIT, parallel=True)
-def wrap_into_par(x, box, periodic, out):
-    """:func:`wrap_into` on numba's threads (the same values)."""
-    n = x.shape[0]
-    for i in prange(n):
-        for d in range(3):
-            v = x[i, d]
-            if periodic[d]:
-                L = box[d]
-                v = v - L * np.floor(v / L)
-                if v >= L:
-                    v = 0.0
-            out[i, d] = v
-
-
 @njit(**JIT, inline="always")
 def _search_row(i, x, R, box, periodic, skin, nc, cidx, head, nxt, nbj, nbs, k):
     """Row i of the half list from the cell list, in build_half_list's order; returns the new count."""
@@ -240,26 +197,11 @@ def build_half_list_par(x, R, box, periodic, skin, start, nbj, nbs):
         if R[i] > rmax:
             rmax = R[i]
     cut = 2.0 * rmax + skin
-    nc = np.empty(3, np.int64)
+    nc = grid_counts(box, cut, NO_CAP)
     for d in range(3):
-        nc[d] = max(1, int(box[d] / cut))
         if periodic[d] and nc[d] < 3:
             return build_half_list(x, R, box, periodic, skin, start, nbj, nbs)
-    ncell = nc[0] * nc[1] * nc[2]
-    head = np.full(ncell, -1, np.int64)
-    nxt = np.empty(n, np.int64)
-    cidx = np.empty((n, 3), np.int64)
-    for i in range(n):
-        for d in range(3):
-            c = int(x[i, d] / box[d] * nc[d])
-            if c < 0:
-                c = 0
-            elif c >= nc[d]:
-                c = nc[d] - 1
-            cidx[i, d] = c
-        c = (cidx[i, 0] * nc[1] + cidx[i, 1]) * nc[2] + cidx[i, 2]
-        nxt[i] = head[c]
-        head[c] = i
+    head, nxt, cidx = cell_list(x, box, nc)
     count = np.empty(n, np.int64)
     nbj0 = nbj[:0]
     nbs0 = nbs[:0]

@@ -26,6 +26,7 @@ Units are the relaxer's reduced units (:mod:`relax.units`).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -35,6 +36,32 @@ from hardpack._numba import JIT_FAST
 ONE = np.uint64(1)
 TWO = np.uint64(2)
 THREE = np.uint64(3)
+
+
+class CrossPairs(NamedTuple):
+    """Blocks and cross pairs of the multi-threaded pair loop (``relax/_tpl_ppairs.py``), rebuilt with the list."""
+
+    blk: np.ndarray        #: (nblk+1,) int64, block b holds grains blk[b]:blk[b+1] (equal counts)
+    cstart: np.ndarray     #: (nblk+1,) int64, the cross pairs of block b's rows are slots cstart[b]:cstart[b+1]
+    ck: np.ndarray         #: (C,) int64, list entry of each cross slot (increasing)
+    crow: np.ndarray       #: (C,) int64, row grain i of each cross slot
+    inc_start: np.ndarray  #: (N+1,) int64, CSR of the cross slots into each grain j ...
+    inc_c: np.ndarray      #: (C,) int64, ... the slots, increasing
+
+
+class PairScratch(NamedTuple):
+    """Scratch of the multi-threaded pair loop: results of the cross pairs and of the blocks."""
+
+    on: np.ndarray       #: (C,) bool, cross slot in contact
+    force: np.ndarray    #: (3C,) force on i
+    ftorque: np.ndarray  #: (3C,) n × F_t (friction), else (0,)
+    rtorque: np.ndarray  #: (3C,) rolling torque on j (rolling), else (0,)
+    scalars: np.ndarray  #: (4C,) k_c, F_n, r, √(1/m_i) √(1/m_j)
+    pfn: np.ndarray      #: (M,) F_n of the contacts of blocks ≥ 1, in order, for the virial chain
+    pr: np.ndarray       #: (M,) their centre distances
+    bres: np.ndarray     #: (nblk, 4) per block: virial, Σ F_n, max δ/σ, max ω²
+    bint: np.ndarray     #: (nblk, 2) int64 per block: contacts, (F_n, r) pairs stored
+    bov: np.ndarray      #: (nblk,) max δ/σ of each block's cross pairs
 
 
 @njit(inline="always", **JIT_FAST)
@@ -75,15 +102,13 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
     Returns
     -------
     callable
-        ``pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj,
-        nbs, hist, stiff, rec_fn, rec_ft, rec_ov, rec_slide, rec_on, estar,
-        g8, mu, cdamp, xt, mur, weps, hdt) -> (virial, sum_fn, n_contacts, max_overlap,
-        max_omega2)``.  ``x, v, w, f, tq,
-        nbs, hist, rec_fn, rec_ft`` are the flattened (·, 3) arrays of
-        :func:`relax._kernels_step.make_chunk`; ``f``, ``tq`` and ``stiff``
-        are overwritten with the pair forces, torques and Gershgorin row sums
-        (ω² bound per grain).  Returned: the virial Σ F_n r, Σ F_n, the number
-        of contacts, the largest overlap δ/σ and max_i ω_i².
+        ``pair_forces(motion, grains, nlist, law, records) -> (virial, sum_fn,
+        n_contacts, max_overlap, max_omega2)`` with the named tuples of
+        :mod:`relax._kernels_step`, their (·, 3) arrays flattened; ``f``, ``tq``
+        and ``stiff`` are overwritten with the pair forces, torques and Gershgorin
+        row sums (ω² bound per grain).  Returned: the virial Σ F_n r, Σ F_n, the
+        number of contacts, the largest overlap δ/σ and max_i ω_i².  Documented in
+        the template ``relax/_tpl_pairs.py``.
     """
     from ._kernels_codegen import kernel_module
 

@@ -17,11 +17,21 @@ Gershgorin bound on the stiffest grain's frequency:
 ``dt_max``.  ``fraction = 1`` is the stability limit of the linearised,
 undamped network.
 
-Parameter vector ``prm`` (float64) and statistics ``stats`` (float64) use the
-index constants below.
+Arguments.  The kernel's arrays travel in four named tuples, :class:`Grains`,
+:class:`Motion`, :class:`NeighbourList` and :class:`Records` (numba types a
+named tuple by its fields, so a tuple costs nothing in the compiled code and
+the cache keys on the field types).  The parameter vector ``prm`` (float64)
+and the statistics ``stats`` (float64) stay flat vectors indexed by the
+constants below, because the kernel writes some of them and a checkpoint
+stores them as they are; code outside the kernels reads them through
+:class:`relax.engine.Engine`'s properties.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
 
 # prm indices
 P_ESTAR, P_G8, P_MU, P_DAMP, P_XT, P_MUR, P_GBG, P_GROT, P_ALPHA, P_PT, P_EDOT, P_GAIN, P_G, \
@@ -32,6 +42,64 @@ S_P, S_SUMFN, S_NC, S_OM2, S_NBUILD, S_MAXOV, S_EDOT, S_KE, S_STEPS, S_NEED, S_N
 N_STATS = 11
 
 OK, OVERFLOW, NONFINITE = 0, 1, 2
+
+
+class Grains(NamedTuple):
+    """Per-grain constants (internal order; reduced units, :mod:`relax.units`)."""
+
+    R: np.ndarray         #: (N,) radii (ℓ)
+    inv_m: np.ndarray     #: (N,) 1/m (1/(ρℓ³))
+    sq_inv_m: np.ndarray  #: (N,) √(1/m), for the Gershgorin row sums
+    inv_I: np.ndarray     #: (N,) 1/I, or (0,) when grains do not rotate
+
+
+class Motion(NamedTuple):
+    """The integrated state and the last force evaluation (the step kernel writes every field)."""
+
+    x: np.ndarray       #: (N, 3) positions (ℓ), unwrapped between list builds
+    v: np.ndarray       #: (N, 3) velocities (ℓ/τ), at the half step
+    w: np.ndarray       #: (N, 3) or (0, 3) angular velocities (1/τ)
+    f: np.ndarray       #: (N, 3) net force (Gℓ²): contacts, walls, gravity
+    tq: np.ndarray      #: (N, 3) or (0, 3) torques (Gℓ³)
+    stiff: np.ndarray   #: (N,) Gershgorin row sums, a bound on ω_i² (1/τ²); > 0 iff grain i touches something
+    hw: np.ndarray      #: (N, 2, 2) or (0, 2, 2) Mindlin displacement of the floor and lid contacts (ℓ)
+    box: np.ndarray     #: (3,) box lengths (ℓ); the servo strains it
+
+
+class NeighbourList(NamedTuple):
+    """The half list in CSR form (:mod:`relax._kernels_neighbors`) and the state it was built at."""
+
+    start: np.ndarray     #: (N+1,) int64, grain i's entries are start[i]:start[i+1]
+    nbj: np.ndarray       #: (M,) int64 neighbour j > i of each entry (M: the capacity)
+    nbs: np.ndarray       #: (M, 3) int32 periodic image of j: x_j + nbs·L − x_i is the separation
+    hist: np.ndarray      #: (M, 3) or (0, 3) Mindlin tangential displacement per entry (ℓ)
+    xref: np.ndarray      #: (N, 3) positions at the last build (ℓ), for the rebuild test
+    box_ref: np.ndarray   #: (3,) box at the last build (ℓ)
+    periodic: np.ndarray  #: (3,) bool, periodic axes (z is walled under gravity)
+
+
+class Records(NamedTuple):
+    """The contact table written by the last force evaluation of a recording chunk (else (0, ·) arrays)."""
+
+    fn: np.ndarray      #: (M, 3) normal force on j from i (Gℓ²)
+    ft: np.ndarray      #: (M, 3) tangential force on j from i (Gℓ²)
+    ov: np.ndarray      #: (M,) overlap δ (ℓ)
+    slide: np.ndarray   #: (M,) bool, |F_t| at the Coulomb cap
+    on: np.ndarray      #: (M,) bool, entry in contact
+    wall: np.ndarray    #: (N, 2, 6) floor and lid: (in contact, δ, F_n, F_t,x, F_t,y, sliding), or (0, 2, 6)
+
+
+class PairLaw(NamedTuple):
+    """Scalars of the contact law (reduced units), assembled by the step kernel before each force evaluation."""
+
+    estar: float   #: E* (G)
+    g8: float      #: 8 G* (G): k_t = 8 G* √(R* δ)
+    mu: float      #: sliding friction coefficient
+    cdamp: float   #: normal damping coefficient c of the law DMODE (see :func:`make_chunk`)
+    xt: float      #: tangential damping η_t / η_n
+    mur: float     #: rolling friction coefficient μ_r
+    weps: float    #: floor of |ω_rel| in the rolling torque's direction (1/τ)
+    hdt: float     #: time step of the tangential increment (τ; 0 at the first evaluation of a chunk)
 
 
 def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo: bool, grav: bool,
@@ -55,10 +123,10 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     Returns
     -------
     callable
-        ``chunk(x, v, w, f, tq, R, inv_m, inv_I, box, box_ref, xref, periodic,
-        start, nbj, nbs, hist, prm, stats, nsteps, record, rec_fn, rec_ft,
-        rec_ov, rec_slide, rec_on, stiff, hw, rec_w) -> int`` (status ``OK``,
-        ``OVERFLOW`` or ``NONFINITE``).  See :func:`relax.run` for the arrays.
+        ``chunk(grains, motion, nlist, prm, stats, records, nsteps, record[, nblk]) -> int``
+        (status ``OK``, ``OVERFLOW`` or ``NONFINITE``), documented in the template
+        ``relax/_tpl_step.py``; the tuples are :class:`Grains`, :class:`Motion`,
+        :class:`NeighbourList` and :class:`Records`.
     """
     from ._kernels_codegen import kernel_module
 

@@ -6,9 +6,12 @@ globals, which numba freezes as compile-time constants, so the code of an
 absent effect is removed at compile time.  Imported as it is, it is the
 frictionless, undamped, non-recording loop.
 
-``pair_forces`` is documented in :func:`relax._kernels_pairs.make_pair_forces`;
-``normal_eta`` is the normal damping coefficient η(c, m*, k_n) of the law
-``DMODE`` (0 none, 1 viscous η = c m*, 2 restitution / 3 tsuji η = c √(m* k_n)).
+``pair_forces`` is documented in :func:`relax._kernels_pairs.make_pair_forces`.
+Its named steps: :func:`pair_law`, the contact law of one list entry, which the
+multi-threaded loop (``relax/_tpl_ppairs.py``) imports from here, so that both
+loops evaluate one law; :func:`wall_law`, the floor and lid of a scene with
+gravity, called by the step kernel; and :func:`normal_eta`, the normal damping
+coefficient of both.
 """
 
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
@@ -31,6 +34,8 @@ ROT = FRIC or ROLL
 
 @njit(inline="always", **JIT_FAST)
 def normal_eta(cdamp, m, kn):
+    """Normal damping coefficient η of the law DMODE: 0 none, 1 viscous η = c m*,
+    2 restitution / 3 tsuji η = c √(m* k_n) (``cdamp`` = c, ``m`` = m*, ``kn`` = dF_n/dδ)."""
     if DMODE == 1:
         return cdamp * m
     if DMODE >= 2:
@@ -38,10 +43,197 @@ def normal_eta(cdamp, m, kn):
     return 0.0
 
 
+@njit(inline="always", **JIT_FAST)
+def grain_row(i3, x, v, w):
+    """Grain i's position, velocity and spin (zeros without rotation), hoisted out of its row."""
+    wi0 = 0.0
+    wi1 = 0.0
+    wi2 = 0.0
+    if ROT:
+        wi0 = w[i3]
+        wi1 = w[i3 + ONE]
+        wi2 = w[i3 + TWO]
+    return x[i3], x[i3 + ONE], x[i3 + TWO], v[i3], v[i3 + ONE], v[i3 + TWO], wi0, wi1, wi2
+
+
+@njit(inline="always", **JIT_FAST)
+def pair_gap(k3, j3, xi0, xi1, xi2, x, nbs, box):
+    """Separation x_j + shift·L − x_i of the list entry at k3 = 3k (j3 = 3j) and its square."""
+    dx0 = x[j3] + nbs[k3] * box[0] - xi0
+    dx1 = x[j3 + ONE] + nbs[k3 + ONE] * box[1] - xi1
+    dx2 = x[j3 + TWO] + nbs[k3 + TWO] * box[2] - xi2
+    return dx0, dx1, dx2, dx0 * dx0 + dx1 * dx1 + dx2 * dx2
+
+
+@njit(inline="always", **JIT_FAST)
+def forget_history(k3, hist):
+    """FRIC: a pair apart loses its tangential spring (written only if it had one)."""
+    if FRIC:
+        if hist[k3] != 0.0 or hist[k3 + ONE] != 0.0 or hist[k3 + TWO] != 0.0:
+            hist[k3] = 0.0
+            hist[k3 + ONE] = 0.0
+            hist[k3 + TWO] = 0.0
+
+
+@njit(inline="always", **JIT_FAST)
+def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, mj_inv, v, w,
+             hist, law):
+    """The contact law of a list entry (i, j) in contact (r² < σ²): Hertz normal force, normal
+    damping, Mindlin spring with Coulomb cap (FRIC), rolling resistance (ROLL).  Inlined into
+    both pair loops, after their :func:`pair_gap` test (straight-line code, no early return:
+    the loop keeps the control flow and the registers of a hand-inlined law).
+
+    Parameters
+    ----------
+    k3, j3 : np.uint64
+        3k and 3j: the entry's history ``hist[k3:k3+3]``, grain j's components.
+    dx0, dx1, dx2, r2 : float
+        The separation from :func:`pair_gap`.
+    Ri, Rj, sig : float
+        Radii and σ = R_i + R_j.
+    vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, mj_inv : float
+        Grain i's velocity, spin (0 without rotation) and 1/m (hoisted out of the row), 1/m_j.
+    v, w, hist : ndarray
+        Flat arrays of the pair loop (one by one: an array written through a tuple inside a
+        parallel loop was not written back).
+    law : relax._kernels_step.PairLaw
+
+    Returns
+    -------
+    tuple
+        ``(fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta,
+        slide)``: the force on i; n × F_t (the friction torque per unit radius, on i and on j);
+        the rolling torque on j (on i: minus it); the stiffness k_c of the Gershgorin bound;
+        F_n; the centre distance; δ/σ; and, for the recording loop, F_t on i, the unit normal
+        (from i to j), δ and the Coulomb flag.  Writes the entry's tangential history.
+    """
+    estar, g8, mu, cdamp, xt, mur, weps, hdt = law
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    ft0 = 0.0
+    ft1 = 0.0
+    ft2 = 0.0
+    r = math.sqrt(r2)
+    inv_r = 1.0 / r
+    n0 = dx0 * inv_r
+    n1 = dx1 * inv_r
+    n2 = dx2 * inv_r
+    delta = sig - r
+    rstar = Ri * Rj / sig
+    sq = math.sqrt(rstar * delta)
+    kn = 2.0 * estar * sq
+    fn = (2.0 / 3.0) * kn * delta
+    ov = delta / sig
+    mstar = 1.0 / (mi_inv + mj_inv)
+    # relative velocity v_i - v_j (+ rotation), normal part
+    u0 = vi0 - v[j3]
+    u1 = vi1 - v[j3 + ONE]
+    u2 = vi2 - v[j3 + TWO]
+    eta = normal_eta(cdamp, mstar, kn)
+    if DMODE != 0:
+        vn_approach = u0 * n0 + u1 * n1 + u2 * n2
+        fn = fn + eta * vn_approach
+        if fn < 0.0:
+            fn = 0.0
+    # normal force on i: -fn n
+    fi0 = -fn * n0
+    fi1 = -fn * n1
+    fi2 = -fn * n2
+    kk = kn
+    slide = False
+    if FRIC:
+        kt = g8 * sq
+        kk += 3.5 * kt
+        a0 = Ri * wi0 + Rj * w[j3]
+        a1 = Ri * wi1 + Rj * w[j3 + ONE]
+        a2 = Ri * wi2 + Rj * w[j3 + TWO]
+        # u += a x n
+        c0 = u0 + a1 * n2 - a2 * n1
+        c1 = u1 + a2 * n0 - a0 * n2
+        c2 = u2 + a0 * n1 - a1 * n0
+        cn = c0 * n0 + c1 * n1 + c2 * n2
+        vt0 = c0 - cn * n0
+        vt1 = c1 - cn * n1
+        vt2 = c2 - cn * n2
+        h0 = hist[k3]
+        h1 = hist[k3 + ONE]
+        h2 = hist[k3 + TWO]
+        hm2 = h0 * h0 + h1 * h1 + h2 * h2
+        if hm2 > 0.0:
+            hn = h0 * n0 + h1 * n1 + h2 * n2
+            # project into the tangent plane and restore the length:
+            # |ξ|²/|ξ_p|² = hm2/(hm2 - hn²), sqrt ≈ 1 + hn²/(2 hm2) to O(hn⁴)
+            sc = 1.0 + 0.5 * hn * hn / hm2
+            h0 = (h0 - hn * n0) * sc
+            h1 = (h1 - hn * n1) * sc
+            h2 = (h2 - hn * n2) * sc
+        h0 += vt0 * hdt
+        h1 += vt1 * hdt
+        h2 += vt2 * hdt
+        etat = xt * eta
+        ft0 = -kt * h0 - etat * vt0
+        ft1 = -kt * h1 - etat * vt1
+        ft2 = -kt * h2 - etat * vt2
+        slide, ft0, ft1, ft2, h0, h1, h2 = coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2,
+                                                       etat, kt, mu * fn)
+        hist[k3] = h0
+        hist[k3 + ONE] = h1
+        hist[k3 + TWO] = h2
+        fi0 += ft0
+        fi1 += ft1
+        fi2 += ft2
+        # n x ft: the torque R_i n x ft on i and R_j n x ft on j
+        t0 = n1 * ft2 - n2 * ft1
+        t1 = n2 * ft0 - n0 * ft2
+        t2 = n0 * ft1 - n1 * ft0
+    if ROLL:
+        q0 = wi0 - w[j3]
+        q1 = wi1 - w[j3 + ONE]
+        q2 = wi2 - w[j3 + TWO]
+        qn = q0 * n0 + q1 * n1 + q2 * n2
+        q0 -= qn * n0
+        q1 -= qn * n1
+        q2 -= qn * n2
+        qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+        if qm < weps:
+            qm = weps
+        mr = mur * rstar * fn / qm
+        m0 = mr * q0
+        m1 = mr * q1
+        m2 = mr * q2
+    return fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta, slide
+
+
 @njit(**JIT_FAST)
-def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, stiff,
-                rec_fn, rec_ft, rec_ov, rec_slide, rec_on, estar, g8, mu, cdamp, xt, mur, weps,
-                hdt):
+def pair_forces(m, g, nl, law, rec):
+    """Contact forces of the half list (a hot kernel; the law is :func:`pair_law`, inlined).
+
+    Parameters
+    ----------
+    m : relax._kernels_step.Motion
+        With ``x, v, w, f, tq`` flattened (``x.reshape(-1)``: grain i at 3i, 3i+1, 3i+2);
+        ``f``, ``tq`` (if grains rotate) and ``stiff`` are overwritten with the pair
+        forces, torques and Gershgorin row sums.
+    g : relax._kernels_step.Grains
+    nl : relax._kernels_step.NeighbourList
+        With ``nbs`` and ``hist`` flattened; ``hist`` is updated.
+    law : relax._kernels_step.PairLaw
+    rec : relax._kernels_step.Records
+        With ``fn``, ``ft`` flattened; written if REC, else not touched.
+
+    Returns
+    -------
+    tuple
+        ``(virial, sum_fn, n_contacts, max_overlap, max_omega2)``: Σ F_n r, Σ F_n, the
+        number of contacts, the largest δ/σ and max_i ω_i² (the row sums' maximum).
+    """
+    x, v, w, f, tq, stiff, _, box = m
+    R, inv_m, sq_inv_m, _ = g
+    start, nbj, nbs, hist, _, _, _ = nl
     n = R.shape[0]
     f[:] = 0.0
     if ROT:
@@ -55,20 +247,8 @@ def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, 
     for ii in range(n):
         i = np.uint64(ii)
         i3 = THREE * i
-        xi0 = x[i3]
-        xi1 = x[i3 + ONE]
-        xi2 = x[i3 + TWO]
+        xi0, xi1, xi2, vi0, vi1, vi2, wi0, wi1, wi2 = grain_row(i3, x, v, w)
         Ri = R[i]
-        vi0 = v[i3]
-        vi1 = v[i3 + ONE]
-        vi2 = v[i3 + TWO]
-        wi0 = 0.0
-        wi1 = 0.0
-        wi2 = 0.0
-        if ROT:
-            wi0 = w[i3]
-            wi1 = w[i3 + ONE]
-            wi2 = w[i3 + TWO]
         mi_inv = inv_m[i]
         sqi = sq_inv_m[i]
         # accumulators for grain i (written once per i)
@@ -83,125 +263,34 @@ def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, 
             j = np.uint64(nbj[k])
             j3 = THREE * j
             k3 = THREE * np.uint64(k)
-            dx0 = x[j3] + nbs[k3] * box[0] - xi0
-            dx1 = x[j3 + ONE] + nbs[k3 + ONE] * box[1] - xi1
-            dx2 = x[j3 + TWO] + nbs[k3 + TWO] * box[2] - xi2
-            r2 = dx0 * dx0 + dx1 * dx1 + dx2 * dx2
+            dx0, dx1, dx2, r2 = pair_gap(k3, j3, xi0, xi1, xi2, x, nbs, box)
             Rj = R[j]
             sig = Ri + Rj
             if r2 >= sig * sig:
-                if FRIC:
-                    if hist[k3] != 0.0 or hist[k3 + ONE] != 0.0 or hist[k3 + TWO] != 0.0:
-                        hist[k3] = 0.0
-                        hist[k3 + ONE] = 0.0
-                        hist[k3 + TWO] = 0.0
+                forget_history(k3, hist)
                 if REC:
-                    rec_on[k] = False
+                    rec.on[k] = False
                 continue
-            r = math.sqrt(r2)
-            inv_r = 1.0 / r
-            n0 = dx0 * inv_r
-            n1 = dx1 * inv_r
-            n2 = dx2 * inv_r
-            delta = sig - r
-            rstar = Ri * Rj / sig
-            sq = math.sqrt(rstar * delta)
-            kn = 2.0 * estar * sq
-            fn = (2.0 / 3.0) * kn * delta
-            ov = delta / sig
+            mj_inv = inv_m[j]
+            (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta,
+             slide) = pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv,
+                               mj_inv, v, w, hist, law)
             if ov > maxov:
                 maxov = ov
-            mj_inv = inv_m[j]
-            mstar = 1.0 / (mi_inv + mj_inv)
-            # relative velocity v_i - v_j (+ rotation), normal part
-            u0 = vi0 - v[j3]
-            u1 = vi1 - v[j3 + ONE]
-            u2 = vi2 - v[j3 + TWO]
-            eta = normal_eta(cdamp, mstar, kn)
-            if DMODE != 0:
-                vn_approach = u0 * n0 + u1 * n1 + u2 * n2
-                fn = fn + eta * vn_approach
-                if fn < 0.0:
-                    fn = 0.0
-            # normal force on i: -fn n
-            fi0 = -fn * n0
-            fi1 = -fn * n1
-            fi2 = -fn * n2
-            kk = kn
-            slide = False
             if FRIC:
-                kt = g8 * sq
-                kk += 3.5 * kt
-                a0 = Ri * wi0 + Rj * w[j3]
-                a1 = Ri * wi1 + Rj * w[j3 + ONE]
-                a2 = Ri * wi2 + Rj * w[j3 + TWO]
-                # u += a x n
-                c0 = u0 + a1 * n2 - a2 * n1
-                c1 = u1 + a2 * n0 - a0 * n2
-                c2 = u2 + a0 * n1 - a1 * n0
-                cn = c0 * n0 + c1 * n1 + c2 * n2
-                vt0 = c0 - cn * n0
-                vt1 = c1 - cn * n1
-                vt2 = c2 - cn * n2
-                h0 = hist[k3]
-                h1 = hist[k3 + ONE]
-                h2 = hist[k3 + TWO]
-                hm2 = h0 * h0 + h1 * h1 + h2 * h2
-                if hm2 > 0.0:
-                    hn = h0 * n0 + h1 * n1 + h2 * n2
-                    # project into the tangent plane and restore the length:
-                    # |ξ|²/|ξ_p|² = hm2/(hm2 - hn²), sqrt ≈ 1 + hn²/(2 hm2) to O(hn⁴)
-                    sc = 1.0 + 0.5 * hn * hn / hm2
-                    h0 = (h0 - hn * n0) * sc
-                    h1 = (h1 - hn * n1) * sc
-                    h2 = (h2 - hn * n2) * sc
-                h0 += vt0 * hdt
-                h1 += vt1 * hdt
-                h2 += vt2 * hdt
-                etat = xt * eta
-                ft0 = -kt * h0 - etat * vt0
-                ft1 = -kt * h1 - etat * vt1
-                ft2 = -kt * h2 - etat * vt2
-                slide, ft0, ft1, ft2, h0, h1, h2 = coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2,
-                                                               etat, kt, mu * fn)
-                hist[k3] = h0
-                hist[k3 + ONE] = h1
-                hist[k3 + TWO] = h2
-                fi0 += ft0
-                fi1 += ft1
-                fi2 += ft2
-                # torques: R_i n x ft on i, R_j n x ft on j
-                t0 = n1 * ft2 - n2 * ft1
-                t1 = n2 * ft0 - n0 * ft2
-                t2 = n0 * ft1 - n1 * ft0
                 ta0 += Ri * t0
                 ta1 += Ri * t1
                 ta2 += Ri * t2
                 tq[j3] += Rj * t0
                 tq[j3 + ONE] += Rj * t1
                 tq[j3 + TWO] += Rj * t2
-                if REC:
-                    rec_ft[k3] = -ft0
-                    rec_ft[k3 + ONE] = -ft1
-                    rec_ft[k3 + TWO] = -ft2
             if ROLL:
-                q0 = wi0 - w[j3]
-                q1 = wi1 - w[j3 + ONE]
-                q2 = wi2 - w[j3 + TWO]
-                qn = q0 * n0 + q1 * n1 + q2 * n2
-                q0 -= qn * n0
-                q1 -= qn * n1
-                q2 -= qn * n2
-                qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
-                if qm < weps:
-                    qm = weps
-                mr = mur * rstar * fn / qm
-                ta0 -= mr * q0
-                ta1 -= mr * q1
-                ta2 -= mr * q2
-                tq[j3] += mr * q0
-                tq[j3 + ONE] += mr * q1
-                tq[j3 + TWO] += mr * q2
+                ta0 -= m0
+                ta1 -= m1
+                ta2 -= m2
+                tq[j3] += m0
+                tq[j3 + ONE] += m1
+                tq[j3 + TWO] += m2
             fa0 += fi0
             fa1 += fi1
             fa2 += fi2
@@ -215,12 +304,16 @@ def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, 
             sumfn += fn
             ncont += 1
             if REC:
-                rec_on[k] = True
-                rec_fn[k3] = fn * n0
-                rec_fn[k3 + ONE] = fn * n1
-                rec_fn[k3 + TWO] = fn * n2
-                rec_ov[k] = delta
-                rec_slide[k] = slide
+                rec.on[k] = True
+                rec.fn[k3] = fn * n0
+                rec.fn[k3 + ONE] = fn * n1
+                rec.fn[k3 + TWO] = fn * n2
+                rec.ov[k] = delta
+                rec.slide[k] = slide
+                if FRIC:
+                    rec.ft[k3] = -ft0
+                    rec.ft[k3 + ONE] = -ft1
+                    rec.ft[k3 + TWO] = -ft2
         f[i3] += fa0
         f[i3 + ONE] += fa1
         f[i3 + TWO] += fa2
@@ -235,3 +328,96 @@ def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, 
             tq[i3 + TWO] += ta2
 
     return vir, sumfn, ncont, maxov, om2
+
+
+@njit(inline="always", **JIT_FAST)
+def wall_law(g, m, law, grav_g, rec_w, rec):
+    """The step kernel's wall law (with GRAV): gravity and the flat walls z = 0 (side 0, normal +z
+    into the grain) and z = L_z (side 1, −z).
+
+    Hertz with R* = R_i (a wall of the grains' material); with friction a Mindlin spring
+    on the wall contact (history ``m.hw[i, side]`` in the xy plane); with rolling
+    resistance a torque against the grain's spin in the xy plane.  Adds to the pair
+    loop's ``f``, ``tq`` and ``stiff``; with ``rec`` writes ``rec_w``.  Returns the
+    number of wall contacts.
+    """
+    x, v, w, f, tq, stiff, hw, box = m
+    R = g.R
+    inv_m = g.inv_m
+    estar, g8, mu, cdamp, xt, mur, weps, hdt = law
+    nwall = 0
+    lz = box[2]
+    for i in range(x.shape[0]):
+        mi = 1.0 / inv_m[i]
+        f[i, 2] -= mi * grav_g
+        Ri = R[i]
+        z = x[i, 2]
+        for side in range(2):
+            if side == 0:
+                delta = Ri - z
+                sgn = 1.0
+            else:
+                delta = z + Ri - lz
+                sgn = -1.0
+            if delta <= 0.0:
+                if FRIC:
+                    hw[i, side, 0] = 0.0
+                    hw[i, side, 1] = 0.0
+                if rec:
+                    rec_w[i, side, 0] = 0.0
+                continue
+            sq = math.sqrt(Ri * delta)
+            kn = 2.0 * estar * sq
+            fn = (2.0 / 3.0) * kn * delta
+            eta = normal_eta(cdamp, mi, kn)
+            if DMODE != 0:
+                fn -= eta * v[i, 2] * sgn
+                if fn < 0.0:
+                    fn = 0.0
+            f[i, 2] += sgn * fn
+            kk = kn
+            slide = False
+            ft0 = 0.0
+            ft1 = 0.0
+            if FRIC:
+                kt = g8 * sq
+                kk += 3.5 * kt
+                # velocity of the grain's contact point r_c = −R_i n̂ (n̂ = sgn ẑ):
+                # u = v − R_i ω × n̂, tangential part (x, y)
+                u0 = v[i, 0] - Ri * w[i, 1] * sgn
+                u1 = v[i, 1] + Ri * w[i, 0] * sgn
+                h0 = hw[i, side, 0] + u0 * hdt
+                h1 = hw[i, side, 1] + u1 * hdt
+                etat = xt * eta
+                ft0 = -kt * h0 - etat * u0
+                ft1 = -kt * h1 - etat * u1
+                slide, ft0, ft1, _, h0, h1, _ = coulomb_cap(ft0, ft1, 0.0, h0, h1, 0.0, u0, u1, 0.0,
+                                                            etat, kt, mu * fn)
+                hw[i, side, 0] = h0
+                hw[i, side, 1] = h1
+                f[i, 0] += ft0
+                f[i, 1] += ft1
+                # torque r_c × F_t = −R_i n̂ × F_t
+                tq[i, 0] += Ri * sgn * ft1
+                tq[i, 1] -= Ri * sgn * ft0
+            if ROLL:
+                # rolling resistance against the (non-spinning) wall: the same
+                # constant-torque law as between grains, R* = R_i, normal ±z
+                q0 = w[i, 0]
+                q1 = w[i, 1]
+                qm = math.sqrt(q0 * q0 + q1 * q1)
+                if qm < weps:
+                    qm = weps
+                mr = mur * Ri * fn / qm
+                tq[i, 0] -= mr * q0
+                tq[i, 1] -= mr * q1
+            stiff[i] += 2.0 * kk * inv_m[i]
+            nwall += 1
+            if rec:
+                rec_w[i, side, 0] = 1.0
+                rec_w[i, side, 1] = delta
+                rec_w[i, side, 2] = fn
+                rec_w[i, side, 3] = ft0
+                rec_w[i, side, 4] = ft1
+                rec_w[i, side, 5] = 1.0 if slide else 0.0
+    return nwall

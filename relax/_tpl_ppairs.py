@@ -30,9 +30,14 @@ contiguous index blocks, one per thread; rows of a half list hold j > i):
   (only when ``want_sums``: every step under the pressure servo, else only at the
   last evaluation of a chunk, where they become statistics).
 
-The contact law (:func:`contact`) is the serial loop's, line for line; a change to
-one template must be made to the other (``tests/test_relax_threads.py`` compares the
-two kernels bit for bit on every effect set).
+The contact law is the serial loop's own ``pair_gap``, ``forget_history`` and ``pair_law``, imported from the serial
+loop's generated module of the same flags and inlined here; what differs is only the
+order of the accumulations, which follows the serial loop's (``tests/test_relax_threads.py``
+compares the two kernels bit for bit on every effect set).  The kernels' arguments are the
+named tuples of :mod:`relax._kernels_step` and :class:`relax._kernels_pairs.CrossPairs`,
+:class:`relax._kernels_pairs.PairScratch`; inside a parallel function their arrays are
+unpacked into locals before the ``prange`` loop (an array written through a tuple inside a
+parallel loop was not written back).
 """
 
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
@@ -41,148 +46,20 @@ ROLL = False
 DMODE = 0
 # ---- effect flags (end) ----
 
-import math  # noqa: E402
-
 import numpy as np  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
 from hardpack._numba import JIT, JIT_FAST  # noqa: E402
-from relax._kernels_pairs import ONE, THREE, TWO, coulomb_cap  # noqa: E402
+from relax._kernels_codegen import kernel_module  # noqa: E402
+from relax._kernels_pairs import ONE, THREE, TWO, CrossPairs, PairScratch  # noqa: E402
 
 ROT = FRIC or ROLL
 JIT_PAR = dict(JIT_FAST, parallel=True)
-
-
-@njit(inline="always", **JIT_FAST)
-def normal_eta(cdamp, m, kn):
-    if DMODE == 1:
-        return cdamp * m
-    if DMODE >= 2:
-        return cdamp * math.sqrt(m * kn)
-    return 0.0
-
-
-@njit(inline="always", **JIT_FAST)
-def contact(k, j, xi0, xi1, xi2, Ri, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, x, v, w, R, inv_m, box, nbs,
-            hist, law):
-    """One list entry k = (i, j): the serial loop's contact law (``relax/_tpl_pairs.py``).
-
-    ``law`` = (estar, g8, mu, cdamp, xt, mur, weps, hdt) (a tuple: CPython passes a call of
-    more than 30 arguments as ``*args``, which numba cannot inline.  Arrays go one by one:
-    written through a tuple of arrays inside a parallel loop, they were not written back).
-    No record version: the step kernel records with the serial loop (the same bits).
-
-    Writes the tangential history of entry k.  Returns ``(on, fi0, fi1,
-    fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov)``: in contact; force on i; n × F_t
-    (friction torque per unit radius); rolling torque on j (on i: minus it); the
-    stiffness k_c; F_n, the distance and δ/σ.
-    """
-    estar, g8, mu, cdamp, xt, mur, weps, hdt = law
-    j3 = THREE * j
-    k3 = THREE * np.uint64(k)
-    dx0 = x[j3] + nbs[k3] * box[0] - xi0
-    dx1 = x[j3 + ONE] + nbs[k3 + ONE] * box[1] - xi1
-    dx2 = x[j3 + TWO] + nbs[k3 + TWO] * box[2] - xi2
-    r2 = dx0 * dx0 + dx1 * dx1 + dx2 * dx2
-    Rj = R[j]
-    sig = Ri + Rj
-    t0 = 0.0
-    t1 = 0.0
-    t2 = 0.0
-    m0 = 0.0
-    m1 = 0.0
-    m2 = 0.0
-    if r2 >= sig * sig:
-        if FRIC:
-            if hist[k3] != 0.0 or hist[k3 + ONE] != 0.0 or hist[k3 + TWO] != 0.0:
-                hist[k3] = 0.0
-                hist[k3 + ONE] = 0.0
-                hist[k3 + TWO] = 0.0
-        return False, 0.0, 0.0, 0.0, t0, t1, t2, m0, m1, m2, 0.0, 0.0, 0.0, 0.0
-    r = math.sqrt(r2)
-    inv_r = 1.0 / r
-    n0 = dx0 * inv_r
-    n1 = dx1 * inv_r
-    n2 = dx2 * inv_r
-    delta = sig - r
-    rstar = Ri * Rj / sig
-    sq = math.sqrt(rstar * delta)
-    kn = 2.0 * estar * sq
-    fn = (2.0 / 3.0) * kn * delta
-    ov = delta / sig
-    mj_inv = inv_m[j]
-    mstar = 1.0 / (mi_inv + mj_inv)
-    u0 = vi0 - v[j3]
-    u1 = vi1 - v[j3 + ONE]
-    u2 = vi2 - v[j3 + TWO]
-    eta = normal_eta(cdamp, mstar, kn)
-    if DMODE != 0:
-        vn_approach = u0 * n0 + u1 * n1 + u2 * n2
-        fn = fn + eta * vn_approach
-        if fn < 0.0:
-            fn = 0.0
-    fi0 = -fn * n0
-    fi1 = -fn * n1
-    fi2 = -fn * n2
-    kk = kn
-    slide = False
-    if FRIC:
-        kt = g8 * sq
-        kk += 3.5 * kt
-        a0 = Ri * wi0 + Rj * w[j3]
-        a1 = Ri * wi1 + Rj * w[j3 + ONE]
-        a2 = Ri * wi2 + Rj * w[j3 + TWO]
-        c0 = u0 + a1 * n2 - a2 * n1
-        c1 = u1 + a2 * n0 - a0 * n2
-        c2 = u2 + a0 * n1 - a1 * n0
-        cn = c0 * n0 + c1 * n1 + c2 * n2
-        vt0 = c0 - cn * n0
-        vt1 = c1 - cn * n1
-        vt2 = c2 - cn * n2
-        h0 = hist[k3]
-        h1 = hist[k3 + ONE]
-        h2 = hist[k3 + TWO]
-        hm2 = h0 * h0 + h1 * h1 + h2 * h2
-        if hm2 > 0.0:
-            hn = h0 * n0 + h1 * n1 + h2 * n2
-            sc = 1.0 + 0.5 * hn * hn / hm2
-            h0 = (h0 - hn * n0) * sc
-            h1 = (h1 - hn * n1) * sc
-            h2 = (h2 - hn * n2) * sc
-        h0 += vt0 * hdt
-        h1 += vt1 * hdt
-        h2 += vt2 * hdt
-        etat = xt * eta
-        ft0 = -kt * h0 - etat * vt0
-        ft1 = -kt * h1 - etat * vt1
-        ft2 = -kt * h2 - etat * vt2
-        slide, ft0, ft1, ft2, h0, h1, h2 = coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2,
-                                                       etat, kt, mu * fn)
-        hist[k3] = h0
-        hist[k3 + ONE] = h1
-        hist[k3 + TWO] = h2
-        fi0 += ft0
-        fi1 += ft1
-        fi2 += ft2
-        t0 = n1 * ft2 - n2 * ft1
-        t1 = n2 * ft0 - n0 * ft2
-        t2 = n0 * ft1 - n1 * ft0
-    if ROLL:
-        q0 = wi0 - w[j3]
-        q1 = wi1 - w[j3 + ONE]
-        q2 = wi2 - w[j3 + TWO]
-        qn = q0 * n0 + q1 * n1 + q2 * n2
-        q0 -= qn * n0
-        q1 -= qn * n1
-        q2 -= qn * n2
-        qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
-        if qm < weps:
-            qm = weps
-        mr = mur * rstar * fn / qm
-        m0 = mr * q0
-        m1 = mr * q1
-        m2 = mr * q2
-    return True, fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov
+_pairs_module = kernel_module("pairs", fric=FRIC, roll=ROLL, dmode=DMODE, rec=False)
+grain_row = _pairs_module.grain_row
+pair_gap = _pairs_module.pair_gap
+forget_history = _pairs_module.forget_history
+pair_law = _pairs_module.pair_law
 
 
 @njit(**JIT)
@@ -191,10 +68,7 @@ def cross_structure(start, nbj, nblk):
 
     Returns
     -------
-    blk : (nblk+1,) int64, block b holds grains blk[b]:blk[b+1] (equal counts).
-    cstart : (nblk+1,) int64, the cross pairs of block b's rows are slots cstart[b]:cstart[b+1].
-    ck, crow : (C,) int64, list entry and row grain of each cross slot (increasing entry).
-    inc_start : (N+1,) int64, inc_c : (C,) int64, the cross slots into each grain, increasing.
+    relax._kernels_pairs.CrossPairs
     """
     n = start.shape[0] - 1
     blk = np.empty(nblk + 1, np.int64)
@@ -231,14 +105,18 @@ def cross_structure(start, nbj, nblk):
         j = nbj[ck[c]]
         inc_c[fill[j]] = c
         fill[j] += 1
-    return blk, cstart, ck, crow, inc_start, inc_c
+    return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c)
 
 
 @njit(**JIT_PAR)
-def cross_pass(x, v, w, R, inv_m, sq_inv_m, box, nbj, nbs, hist, estar, g8, mu, cdamp, xt, mur, weps, hdt, cstart, ck, crow, con, cf, ct, cm, cs, bov):
-    """Evaluate the cross pairs of every block (in parallel over blocks) into the slot arrays."""
+def cross_pass(m, g, nl, law, cross, work):
+    """Evaluate the cross pairs of every block (in parallel over blocks) into the scratch slots."""
+    x, v, w, _, _, _, _, box = m
+    R, inv_m, sq_inv_m, _ = g
+    nbj, nbs, hist = nl.nbj, nl.nbs, nl.hist
+    cstart, ck, crow = cross.cstart, cross.ck, cross.crow
+    con, cf, ct, cm, cs, _, _, _, _, bov = work
     nblk = cstart.shape[0] - 1
-    law = (estar, g8, mu, cdamp, xt, mur, weps, hdt)
     for b in prange(nblk):
         maxov = 0.0
         c0 = cstart[b]
@@ -252,31 +130,26 @@ def cross_pass(x, v, w, R, inv_m, sq_inv_m, box, nbj, nbs, hist, estar, g8, mu, 
                 c1 += 1
             i = np.uint64(ii)
             i3 = THREE * i
-            xi0 = x[i3]
-            xi1 = x[i3 + ONE]
-            xi2 = x[i3 + TWO]
+            xi0, xi1, xi2, vi0, vi1, vi2, wi0, wi1, wi2 = grain_row(i3, x, v, w)
             Ri = R[i]
-            vi0 = v[i3]
-            vi1 = v[i3 + ONE]
-            vi2 = v[i3 + TWO]
-            wi0 = 0.0
-            wi1 = 0.0
-            wi2 = 0.0
-            if ROT:
-                wi0 = w[i3]
-                wi1 = w[i3 + ONE]
-                wi2 = w[i3 + TWO]
             mi_inv = inv_m[i]
             sqi = sq_inv_m[i]
             for c in range(c0, c1):
                 k = ck[c]
                 j = np.uint64(nbj[k])
-                on, fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov = contact(
-                    k, j, xi0, xi1, xi2, Ri, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, x, v, w, R, inv_m, box,
-                    nbs, hist, law)
-                con[c] = on
-                if not on:
+                j3 = THREE * j
+                k3 = THREE * np.uint64(k)
+                dx0, dx1, dx2, r2 = pair_gap(k3, j3, xi0, xi1, xi2, x, nbs, box)
+                Rj = R[j]
+                sig = Ri + Rj
+                if r2 >= sig * sig:
+                    forget_history(k3, hist)
+                    con[c] = False
                     continue
+                con[c] = True
+                (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d,
+                 _sl) = pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv,
+                                 inv_m[j], v, w, hist, law)
                 if ov > maxov:
                     maxov = ov
                 c3 = THREE * np.uint64(c)
@@ -302,54 +175,106 @@ def cross_pass(x, v, w, R, inv_m, sq_inv_m, box, nbj, nbs, hist, estar, g8, mu, 
         bov[b] = maxov
 
 
+@njit(inline="always", **JIT_FAST)
+def start_from_cross(lo, hi, R, inv_m, f, tq, stiff, inc_start, inc_c, con, cf, ct, cm, cs):
+    """Set the sums (force, torque, row sum) of grains lo:hi to their incoming cross pairs,
+    the first terms of their serial sums, in increasing list index."""
+    for p in range(lo, hi):
+        pp = np.uint64(p)
+        p3 = THREE * pp
+        Rp = R[pp]
+        mp = inv_m[pp]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        q0 = 0.0
+        q1 = 0.0
+        q2 = 0.0
+        st = 0.0
+        for q in range(inc_start[p], inc_start[p + 1]):
+            c = inc_c[q]
+            if not con[c]:
+                continue
+            c3 = THREE * np.uint64(c)
+            if FRIC:
+                q0 += Rp * ct[c3]
+                q1 += Rp * ct[c3 + ONE]
+                q2 += Rp * ct[c3 + TWO]
+            if ROLL:
+                q0 += cm[c3]
+                q1 += cm[c3 + ONE]
+                q2 += cm[c3 + TWO]
+            a0 -= cf[c3]
+            a1 -= cf[c3 + ONE]
+            a2 -= cf[c3 + TWO]
+            c4 = np.uint64(4) * np.uint64(c)
+            st += cs[c4] * (mp + cs[c4 + THREE])
+        f[p3] = a0
+        f[p3 + ONE] = a1
+        f[p3 + TWO] = a2
+        if ROT:
+            tq[p3] = q0
+            tq[p3 + ONE] = q1
+            tq[p3 + TWO] = q2
+        stiff[pp] = st
+
+
+@njit(inline="always", **JIT_FAST)
+def stored_cross(c, cf, ct, cm, cs):
+    """The stored results of cross slot c: ``(fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, sqm)``
+    as :func:`pair_law` returned them (zeros for an absent effect), and √(1/m_i) √(1/m_j)."""
+    c3 = THREE * np.uint64(c)
+    c4 = np.uint64(4) * np.uint64(c)
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    if FRIC:
+        t0 = ct[c3]
+        t1 = ct[c3 + ONE]
+        t2 = ct[c3 + TWO]
+    if ROLL:
+        m0 = cm[c3]
+        m1 = cm[c3 + ONE]
+        m2 = cm[c3 + TWO]
+    return (cf[c3], cf[c3 + ONE], cf[c3 + TWO], t0, t1, t2, m0, m1, m2, cs[c4], cs[c4 + ONE], cs[c4 + TWO],
+            cs[c4 + THREE])
+
+
 @njit(**JIT_PAR)
-def block_pass(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, stiff, estar, g8, mu, cdamp, xt, mur, weps, hdt,
-               blk, cstart, crow, inc_start, inc_c, con, cf, ct, cm, cs, pfn, pr, want_sums, bres, bint):
-    """The rows of every block (in parallel over blocks), starting from the incoming cross pairs."""
+def block_pass(m, g, nl, law, cross, work, want_sums):
+    """The rows of every block, in parallel over blocks (a hot kernel).
+
+    Each block starts its grains from their incoming cross pairs (:func:`start_from_cross`),
+    then runs its rows in order as the serial loop does: a pair inside the block is
+    evaluated here (:func:`pair_law`), a cross pair is read back from the scratch
+    (:func:`stored_cross`) at its place in the row sums.
+
+    Parameters
+    ----------
+    m, g, nl, law :
+        As :func:`relax._kernels_pairs.make_pair_forces` (flat arrays); ``m.f``, ``m.tq`` and
+        ``m.stiff`` are overwritten, ``nl.hist`` is updated.
+    cross : relax._kernels_pairs.CrossPairs
+    work : relax._kernels_pairs.PairScratch
+        The cross slots filled by :func:`cross_pass`; this writes the per-block results
+        ``bres`` (virial, Σ F_n, max δ/σ, max ω²), ``bint`` (contacts, stored (F_n, r) pairs)
+        and, for blocks ≥ 1 with ``want_sums``, their contacts' (F_n, r) in ``pfn``, ``pr``.
+    want_sums : bool
+        Compute the virial chain (else the blocks' virial and Σ F_n stay 0).
+    """
+    x, v, w, f, tq, stiff, _, box = m
+    R, inv_m, sq_inv_m, _ = g
+    start, nbj, nbs, hist, _, _, _ = nl
+    blk, cstart, _, _, inc_start, inc_c = cross
+    con, cf, ct, cm, cs, pfn, pr, bres, bint, _ = work
     nblk = blk.shape[0] - 1
-    law = (estar, g8, mu, cdamp, xt, mur, weps, hdt)
     for b in prange(nblk):
         lo = blk[b]
         hi = blk[b + 1]
-        # grains of this block start from their incoming cross pairs (the first terms of their sums)
-        for p in range(lo, hi):
-            pp = np.uint64(p)
-            p3 = THREE * pp
-            Rp = R[pp]
-            mp = inv_m[pp]
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            q0 = 0.0
-            q1 = 0.0
-            q2 = 0.0
-            st = 0.0
-            for q in range(inc_start[p], inc_start[p + 1]):
-                c = inc_c[q]
-                if not con[c]:
-                    continue
-                c3 = THREE * np.uint64(c)
-                if FRIC:
-                    q0 += Rp * ct[c3]
-                    q1 += Rp * ct[c3 + ONE]
-                    q2 += Rp * ct[c3 + TWO]
-                if ROLL:
-                    q0 += cm[c3]
-                    q1 += cm[c3 + ONE]
-                    q2 += cm[c3 + TWO]
-                a0 -= cf[c3]
-                a1 -= cf[c3 + ONE]
-                a2 -= cf[c3 + TWO]
-                c4 = np.uint64(4) * np.uint64(c)
-                st += cs[c4] * (mp + cs[c4 + THREE])
-            f[p3] = a0
-            f[p3 + ONE] = a1
-            f[p3 + TWO] = a2
-            if ROT:
-                tq[p3] = q0
-                tq[p3 + ONE] = q1
-                tq[p3 + TWO] = q2
-            stiff[pp] = st
+        start_from_cross(lo, hi, R, inv_m, f, tq, stiff, inc_start, inc_c, con, cf, ct, cm, cs)
         vir = 0.0
         sumfn = 0.0
         ncont = 0
@@ -361,20 +286,8 @@ def block_pass(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, s
         for ii in range(lo, hi):
             i = np.uint64(ii)
             i3 = THREE * i
-            xi0 = x[i3]
-            xi1 = x[i3 + ONE]
-            xi2 = x[i3 + TWO]
+            xi0, xi1, xi2, vi0, vi1, vi2, wi0, wi1, wi2 = grain_row(i3, x, v, w)
             Ri = R[i]
-            vi0 = v[i3]
-            vi1 = v[i3 + ONE]
-            vi2 = v[i3 + TWO]
-            wi0 = 0.0
-            wi1 = 0.0
-            wi2 = 0.0
-            if ROT:
-                wi0 = w[i3]
-                wi1 = w[i3 + ONE]
-                wi2 = w[i3 + TWO]
             mi_inv = inv_m[i]
             sqi = sq_inv_m[i]
             fa0 = 0.0
@@ -392,40 +305,23 @@ def block_pass(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, s
                     cpos += 1
                     if not con[c]:
                         continue
-                    c3 = THREE * np.uint64(c)
-                    c4 = np.uint64(4) * np.uint64(c)
-                    fi0 = cf[c3]
-                    fi1 = cf[c3 + ONE]
-                    fi2 = cf[c3 + TWO]
-                    t0 = 0.0
-                    t1 = 0.0
-                    t2 = 0.0
-                    m0 = 0.0
-                    m1 = 0.0
-                    m2 = 0.0
-                    if FRIC:
-                        t0 = ct[c3]
-                        t1 = ct[c3 + ONE]
-                        t2 = ct[c3 + TWO]
-                    if ROLL:
-                        m0 = cm[c3]
-                        m1 = cm[c3 + ONE]
-                        m2 = cm[c3 + TWO]
-                    kk = cs[c4]
-                    fn = cs[c4 + ONE]
-                    r = cs[c4 + TWO]
-                    sqm = cs[c4 + THREE]
+                    fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, sqm = stored_cross(c, cf, ct, cm, cs)
                 else:
-                    on, fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov = contact(
-                        k, j, xi0, xi1, xi2, Ri, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, x, v, w, R, inv_m, box,
-                        nbs, hist, law)
-                    if not on:
+                    j3 = THREE * j
+                    k3 = THREE * np.uint64(k)
+                    dx0, dx1, dx2, r2 = pair_gap(k3, j3, xi0, xi1, xi2, x, nbs, box)
+                    Rj = R[j]
+                    sig = Ri + Rj
+                    if r2 >= sig * sig:
+                        forget_history(k3, hist)
                         continue
+                    mj_inv = inv_m[j]
+                    (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d,
+                     _sl) = pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2,
+                                     mi_inv, mj_inv, v, w, hist, law)
                     if ov > maxov:
                         maxov = ov
-                    j3 = THREE * j
                     if FRIC:
-                        Rj = R[j]
                         tq[j3] += Rj * t0
                         tq[j3 + ONE] += Rj * t1
                         tq[j3 + TWO] += Rj * t2
@@ -437,7 +333,7 @@ def block_pass(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, s
                     f[j3 + ONE] -= fi1
                     f[j3 + TWO] -= fi2
                     sqm = sqi * sq_inv_m[j]
-                    stiff[j] += kk * (inv_m[j] + sqm)
+                    stiff[j] += kk * (mj_inv + sqm)
                 if FRIC:
                     ta0 += Ri * t0
                     ta1 += Ri * t1
@@ -479,17 +375,20 @@ def block_pass(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, s
 
 
 @njit(**JIT_FAST)
-def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, stiff,
-                rec_fn, rec_ft, rec_ov, rec_slide, rec_on, estar, g8, mu, cdamp, xt, mur, weps,
-                hdt, blk, cstart, ck, crow, inc_start, inc_c, work, want_sums):
-    """The serial ``pair_forces`` (non-recording) on ``blk.shape[0] - 1`` blocks run in parallel:
-    the same arguments (the ``rec_*`` arrays are not used) and the same results, bit for bit,
-    plus the block structure of :func:`cross_structure`, the scratch of :func:`work_arrays`
-    and ``want_sums``: when False the virial and Σ F_n returned are 0 (not needed at this step)."""
-    con, cf, ct, cm, cs, pfn, pr, bres, bint, bov = work
-    cross_pass(x, v, w, R, inv_m, sq_inv_m, box, nbj, nbs, hist, estar, g8, mu, cdamp, xt, mur, weps, hdt, cstart, ck, crow, con, cf, ct, cm, cs, bov)
-    block_pass(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, stiff, estar, g8, mu, cdamp, xt, mur, weps, hdt,
-               blk, cstart, crow, inc_start, inc_c, con, cf, ct, cm, cs, pfn, pr, want_sums, bres, bint)
+def pair_forces(m, g, nl, law, cross, work, want_sums):
+    """The serial ``pair_forces`` (non-recording) on ``cross.blk.shape[0] - 1`` blocks run in parallel:
+    the same arguments but the records, the same results bit for bit; plus the block structure of
+    :func:`cross_structure`, the scratch of :func:`work_arrays` and ``want_sums``: when False the
+    virial and Σ F_n returned are 0 (not needed at this step)."""
+    cross_pass(m, g, nl, law, cross, work)
+    block_pass(m, g, nl, law, cross, work, want_sums)
+    blk = cross.blk
+    start = nl.start
+    bres = work.bres
+    bint = work.bint
+    bov = work.bov
+    pfn = work.pfn
+    pr = work.pr
     nblk = blk.shape[0] - 1
     vir = bres[0, 0]
     sumfn = bres[0, 1]
@@ -514,11 +413,9 @@ def pair_forces(x, v, w, f, tq, R, inv_m, sq_inv_m, box, start, nbj, nbs, hist, 
 
 @njit(**JIT)
 def work_arrays(ncross, cap, nblk):
-    """Scratch of :func:`pair_forces` for ``ncross`` cross slots and a list capacity ``cap``:
-    per cross slot the contact flag, the force on i (3), n × F_t (3, friction), the rolling
-    torque (3, rolling) and (k_c, F_n, r, √(1/m_i) √(1/m_j)); per list entry (F_n, r) for the
-    virial chain of blocks ≥ 1; per block the partial results."""
+    """Scratch of :func:`pair_forces` for ``ncross`` cross slots and a list capacity ``cap``
+    (:class:`relax._kernels_pairs.PairScratch`; an absent effect's arrays are empty)."""
     nrot = ncross if ROT else 0
-    return (np.zeros(ncross, np.bool_), np.zeros(3 * ncross), np.zeros(3 * nrot if FRIC else 0),
-            np.zeros(3 * nrot if ROLL else 0), np.zeros(4 * ncross), np.zeros(cap), np.zeros(cap),
-            np.zeros((nblk, 4)), np.zeros((nblk, 2), np.int64), np.zeros(nblk))
+    return PairScratch(np.zeros(ncross, np.bool_), np.zeros(3 * ncross), np.zeros(3 * nrot if FRIC else 0),
+                       np.zeros(3 * nrot if ROLL else 0), np.zeros(4 * ncross), np.zeros(cap), np.zeros(cap),
+                       np.zeros((nblk, 4)), np.zeros((nblk, 2), np.int64), np.zeros(nblk))

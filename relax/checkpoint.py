@@ -1,24 +1,30 @@
-"""Checkpoints: the state of a running relaxation written atomically (numpy ``.npz``).
+"""Relax checkpoints: the state of a running relaxation, in the shared checkpoint layout.
 
-A checkpoint holds every array of :meth:`relax.engine.Engine.state_arrays`
-(positions, velocities, angular velocities, box, integrator parameters and
-statistics, the neighbour pairs and their tangential history) plus a JSON
-header with the scene path, μ, a fingerprint of the scene parameters, μ, N,
-the chunk length and the input packing (a hash of its positions, radii and box
-bytes), the step reached and the wall time already spent.  Resuming checks the
-fingerprint, so a checkpoint is never continued with another scene, μ or input.
+A relax checkpoint is a :mod:`hardpack.checkpoint` file (format
+``coordinon.checkpoint``, version 1, ``stage = "relax"``; docs/file-format.md,
+"Checkpoint files").  ``/state`` holds every array of
+:meth:`relax.engine.Engine.state_arrays` (positions, velocities, angular
+velocities, box, integrator parameters and statistics, the neighbour pairs and
+their tangential history, the forces of the last evaluation); the JSON header
+holds the scene path, μ, N, a fingerprint of the scene parameters, μ, N, the
+chunk length and the input packing (a hash of its positions, radii and box
+bytes), the step reached, the compression stage and the wall time already
+spent.  Resuming checks the fingerprint, so a checkpoint is never continued
+with another scene, μ or input.  The ``.npz`` checkpoints of earlier versions
+are refused with a message saying so (:func:`read_checkpoint`).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import zipfile
-from pathlib import Path
 
 import numpy as np
 
-from hardpack.atomic import atomic_path
+from hardpack import checkpoint as _ckpt
+
+#: Default checkpoint of an output ``X.h5`` (``coordinon relax``; the LS generator uses the same suffix).
+CHECKPOINT_SUFFIX = ".ckpt.h5"
 
 
 def fingerprint(params: dict, mu: float, n: int, inputs: str = "") -> str:
@@ -38,43 +44,20 @@ def packing_digest(positions, radii, box) -> str:
 
 
 def write_checkpoint(path, arrays: dict, header: dict) -> None:
-    """Write arrays and a JSON header to ``path`` atomically (never half-written)."""
-    payload = dict(arrays)
-    payload["_header"] = np.frombuffer(json.dumps(header, default=str).encode(), dtype=np.uint8)
-    with atomic_path(path, suffix=".npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **payload)
+    """Write a relax checkpoint: ``arrays`` under ``/state``, ``header`` as its JSON; atomic (never half-written)."""
+    _ckpt.write_checkpoint(path, "relax", arrays, header)
 
 
-def read_checkpoint(path):
-    """Return ``(arrays, header)`` from a checkpoint file.
+def read_checkpoint(path) -> tuple[dict, dict]:
+    """Return ``(arrays, header)`` from a relax checkpoint file.
 
     Raises
     ------
     FileNotFoundError
         No such file (the message says to run without ``--resume``).
     ValueError
-        If the file is not a readable relax checkpoint (truncated, corrupt,
-        another format); the message names the file and the fix.
+        (:class:`hardpack.checkpoint.CheckpointError`) If the file is not a readable relax
+        checkpoint (truncated, corrupt, another format, version or stage, or an ``.npz``
+        checkpoint of an older coordinon); the message names the file and the fix.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} not found: there is nothing to resume; "
-                                "run without --resume to start afresh")
-    fix = "delete it and run without --resume to start afresh"
-    try:
-        with np.load(path) as data:
-            if "_header" not in data.files:
-                raise ValueError(f"{path}: not a relax checkpoint (no header); {fix}")
-            arrays = {k: data[k] for k in data.files if k != "_header"}
-            header = json.loads(bytes(data["_header"]).decode())
-    except ValueError as exc:
-        if str(exc).startswith(str(path)):
-            raise
-        raise ValueError(f"{path}: not a readable relax checkpoint ({type(exc).__name__}: {exc}); {fix}") from None
-    except (OSError, EOFError, KeyError, zipfile.BadZipFile, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable relax checkpoint (truncated or corrupt: "
-                         f"{type(exc).__name__}: {exc}); {fix}") from None
-    if not isinstance(header, dict):
-        raise ValueError(f"{path}: not a relax checkpoint (bad header); {fix}")
-    return arrays, header
+    return _ckpt.read_checkpoint(path, "relax")

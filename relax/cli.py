@@ -9,7 +9,8 @@ state of the last chunk boundary and ``--resume`` continues bit for bit.
 
 Output names: ``-o`` for one μ; otherwise ``<outdir>/<scene name>_mu<μ>.h5``
 with μ written by Python's ``format(mu, "g")`` (``rcp-line_mu0.001.h5``).
-The checkpoint of an output ``X.h5`` is ``X.h5.ckpt.npz``.
+The checkpoint of an output ``X.h5`` is ``X.h5.ckpt.h5`` (the shared checkpoint layout,
+docs/file-format.md "Checkpoint files"; the LS generator names its checkpoints the same way).
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", default=None, help="output packing (.h5); one μ only")
     p.add_argument("--outdir", default=".", help="folder for default output names (<scene>_mu<mu>.h5)")
     p.add_argument("--resume", action="store_true", help="continue from the output's checkpoint")
-    p.add_argument("--checkpoint", default=None, help="checkpoint path (default: <output>.ckpt.npz)")
+    p.add_argument("--checkpoint", default=None, help="checkpoint path (default: <output>.ckpt.h5)")
     p.add_argument("--max-steps", type=int, default=None, help="override stop.max_steps")
     p.add_argument("--threads", type=_threads_arg, default=None,
                    help="threads of the step kernel (default: all cores of this process's affinity from "
@@ -74,10 +75,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_command(args) -> int:
     from hardpack import read
+    from hardpack.atomic import check_writable
     from hardpack.builtin import resolve
 
-    from hardpack.atomic import check_writable
-
+    from .checkpoint import CHECKPOINT_SUFFIX
     from .driver import RunInterrupted, run
     from .scene import Scene
 
@@ -86,20 +87,26 @@ def run_command(args) -> int:
     if args.output is not None and len(mus) > 1:
         raise ValueError("-o/--output takes one μ; for a series use --outdir (names <scene>_mu<mu>.h5)")
     if args.checkpoint is not None and len(mus) > 1:
-        raise ValueError("--checkpoint takes one μ; a series uses <output>.ckpt.npz per μ")
+        raise ValueError("--checkpoint takes one μ; a series uses <output>.ckpt.h5 per μ")
     if not Path(args.outdir).is_dir():
         raise FileNotFoundError(f"--outdir {args.outdir!r} does not exist; create it first")
     # every output and checkpoint path is checked before any work
     jobs = []
     for mu in mus:
         out = Path(args.output) if args.output is not None else output_name(scene, mu, args.outdir)
-        ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt.npz")
+        ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + CHECKPOINT_SUFFIX)
         check_writable(out, "--output" if args.output is not None else "output")
         check_writable(ckpt, "--checkpoint" if args.checkpoint else "checkpoint")
         if args.resume and not ckpt.is_file():
             if len(mus) > 1 and _converged(out):
                 print(f"relax: {out}: converged before; skipped (no checkpoint to resume)", file=sys.stderr)
                 continue
+            old = out.with_name(out.name + ".ckpt.npz")
+            if not args.checkpoint and old.is_file():
+                # the name an older coordinon gave its numpy checkpoints: say why it is not continued
+                raise FileNotFoundError(f"--resume: no checkpoint {str(ckpt)!r}; {str(old)!r} is a checkpoint of an "
+                                        "older coordinon version (numpy .npz), which cannot be resumed: delete it "
+                                        "and run without --resume to start afresh")
             raise FileNotFoundError(f"--resume: no checkpoint {str(ckpt)!r} to resume from (a run leaves one "
                                     "when it is interrupted or stops unconverged); run without --resume "
                                     "to start afresh")

@@ -1,7 +1,7 @@
 """How the pressure servo compresses: the strain-rate cap between chunks (issue 13's RLP knobs).
 
 The servo of the step kernel drives the box towards the target pressure P_t with a strain rate
-capped at ε̇_max = I_max √(P_t/ρ) / d̄ (``prm[P_EDOT]``, reduced units; I_max is the inertial number
+capped at ε̇_max = I_max √(P_t/ρ) / d̄ (``Engine.strain_rate_cap_red``, reduced units; I_max is the inertial number
 ``effects.pressure.max_inertial_number``).  :class:`Compression` changes that cap, and for the
 preload the servo's target, at chunk boundaries only, from the state alone, so a run stays
 deterministic; its stage is part of the checkpoint, so a resumed run continues it bit for bit.
@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import math
 
-from . import _kernels_step as K
-
 #: Stages and the cap each one uses (attribute names of :class:`Compression`).
 _STAGES = ("servo", "compress", "hold", "finish", "preload", "unload")
 
@@ -40,7 +38,8 @@ class Compression:
     ----------
     scene : relax.scene.Scene
     engine : relax.engine.Engine
-        Its ``prm`` is set by :meth:`update`, called at every chunk boundary before the chunk.
+        Its servo cap and target (``strain_rate_cap_red``, ``pressure_target_red``) are set by
+        :meth:`update`, called at every chunk boundary before the chunk.
     dbar : float
         Mean diameter, length unit.
     p_tol : float
@@ -83,7 +82,7 @@ class Compression:
 
     def restore(self, state) -> None:
         """Continue from :meth:`state` of a checkpoint (``None``: a checkpoint without one,
-        i.e. a plain servo run).  The engine's ``prm`` comes from the checkpoint itself."""
+        i.e. a plain servo run).  The engine's cap and target come from the checkpoint itself."""
         if not state:
             return
         if state.get("stage") not in _STAGES:
@@ -108,20 +107,20 @@ class Compression:
         return inertial_number * math.sqrt(pressure) / self.dbar
 
     def _apply(self, engine) -> None:
-        """Set the cap (and target) of the current stage in ``engine.prm``."""
+        """Set the servo cap (and target) of the current stage on ``engine``."""
         stage = self.stage
         if stage == "preload":
-            engine.prm[K.P_PT] = self.pre
+            engine.pressure_target_red = self.pre
             slow, fast = self._edot(self.i_max, self.pre), self._edot(self.i_fast, self.pre)
-            engine.prm[K.P_EDOT] = fast if engine.pressure_red < self.switch * self.pre else slow
+            engine.strain_rate_cap_red = fast if engine.pressure_red < self.switch * self.pre else slow
         elif stage == "unload":
-            engine.prm[K.P_PT] = self.pt
-            engine.prm[K.P_EDOT] = self._edot(self.i_unload, self.pt)
+            engine.pressure_target_red = self.pt
+            engine.strain_rate_cap_red = self._edot(self.i_unload, self.pt)
         elif stage == "servo":
             fast = engine.pressure_red < self.switch * self.pt
-            engine.prm[K.P_EDOT] = self._edot(self.i_fast if fast else self.i_max, self.pt)
+            engine.strain_rate_cap_red = self._edot(self.i_fast if fast else self.i_max, self.pt)
         else:  # hold mode
-            engine.prm[K.P_EDOT] = {"compress": self._edot(self.i_fast, self.pt), "hold": 0.0,
+            engine.strain_rate_cap_red = {"compress": self._edot(self.i_fast, self.pt), "hold": 0.0,
                                     "finish": self._edot(self.i_max, self.pt)}[stage]
 
     def update(self, engine, static: bool) -> None:

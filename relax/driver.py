@@ -1,4 +1,8 @@
-"""``relax.run`` (this module: ``relax.driver``): drive a packing to static mechanical equilibrium as a scene prescribes.
+"""``relax.run`` and ``relax.advance``: drive a packing to static mechanical equilibrium as a scene prescribes.
+
+:func:`advance` steps a :class:`relax.state.RelaxState` (made by :func:`relax.state.init`) until a
+stop criterion; :func:`run` is the one-call form: ``init``, resume from a checkpoint if asked,
+``advance``, ``to_packing``.
 
 Stop criteria (all must hold, after ``stop.min_steps`` steps):
 
@@ -25,35 +29,19 @@ trajectory in its last bits: see :meth:`relax.engine.Engine.step`.)
 from __future__ import annotations
 
 import contextlib
-import math
 import signal
 import sys
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
-
 from hardpack.packing import Packing
 
-from . import _kernels_step as K
-from .checkpoint import fingerprint, packing_digest, read_checkpoint, write_checkpoint
-from .contacts import mechanical_coordination, stress_tensor
-from ._threads import resolve_threads
-from .compression import Compression
 from .engine import Engine
-from .protocols import starting_packing, unjam
-from .scene import Scene
+from .state import CHUNK_STEPS, PHI_MAX, RelaxState, init, load_checkpoint, save_checkpoint, to_packing
 
-_FP_EXCLUDE = ("stop.", "output.")
-
-#: Steps per chunk: stop criteria, invariants, signals, progress and checkpoints are handled
-#: every CHUNK_STEPS steps (at step counts that are multiples of it).  Part of the checkpoint
-#: fingerprint, since the chunk boundaries enter the frictional trajectory.
-CHUNK_STEPS = 200
-#: Largest packing fraction a run may reach: above the densest sphere packing (0.7405) plus the
-#: overlaps of soft contacts at sane pressures.  A run beyond it compresses without bound.
-PHI_MAX = 0.75
+__all__ = ["run", "advance", "init", "to_packing", "load_checkpoint", "RelaxState", "RunInterrupted",
+           "ImpossibleRunError", "CHUNK_STEPS", "PHI_MAX"]
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -129,32 +117,130 @@ def _check_invariants(engine: Engine, phi_max: float) -> None:
             "write '29 GPa')")
 
 
-def _validate_packing(packing: Packing, skin_rel: float) -> None:
-    for name, arr in (("positions", packing.positions), ("radii", packing.radii), ("box", packing.box)):
-        if not np.all(np.isfinite(arr)):
-            bad = np.flatnonzero(~np.isfinite(np.asarray(arr).reshape(len(arr), -1)).all(axis=1))
-            raise ValueError(f"input packing: {name} contains NaN or inf (first at index {int(bad[0])}); "
-                             "fix or remove those grains before relaxing")
-    if np.any(packing.radii <= 0):
-        raise ValueError("input packing: radii must be > 0")
-    cut = 2.0 * float(packing.radii.max()) * (1.0 + skin_rel) + 2.0 * skin_rel * float(packing.radii.mean())
-    if packing.box.min() <= 2.0 * cut:
-        raise ValueError(f"input packing: the smallest box length {packing.box.min():.4g} must exceed twice the "
-                         f"neighbour cutoff {cut:.4g} (2 R_max + skin); use more grains or a smaller protocol.skin")
-    from hardpack.neighbors import check_overlaps
-    check_overlaps(packing.positions, packing.radii, packing.box, what="input packing")  # > 10 % refused
-
-
 def _say(msg: str, progress: bool) -> None:
     if progress:
         print(msg, file=sys.stderr, flush=True)
+
+
+def _trace_row(state: RelaxState, fr: float, ke_ratio: float) -> dict:
+    """One chunk boundary of ``trace`` (see :func:`run`)."""
+    engine = state.engine
+    return {"steps": engine.steps, "wall_s": state.wall_time_s - state.wall_before_s, "phi": engine.phi,
+            "P_pa": engine.pressure_red * state.scene.material.shear_modulus,
+            "contacts_per_grain": 2.0 * engine.n_contacts / engine.n, "force_ratio": fr, "ke_ratio": ke_ratio,
+            "stage": state.compression.stage}
+
+
+def _progress_line(state: RelaxState, fr: float, ke_ratio: float) -> str:
+    engine = state.engine
+    return (f"relax: step {engine.steps:>9d}  phi={engine.phi:.5f}  "
+            f"P={engine.pressure_red * state.scene.material.shear_modulus:.4g} Pa  contacts={engine.n_contacts}  "
+            f"F_res/<f>={fr:.2e}  KE={ke_ratio:.2e}  dt={engine.dt_red * engine.tau_s:.3g} s")
+
+
+def advance(state: RelaxState, *, max_steps: int | None = None, max_wall_time: float | None = None,
+            checkpoint=None, progress: bool = True, trace: list | None = None) -> str:
+    """Step ``state`` chunk by chunk until the stop criteria hold or a budget is spent.
+
+    Parameters
+    ----------
+    state : RelaxState
+        From :func:`relax.state.init` (and :func:`relax.state.load_checkpoint`); advanced in place.
+    max_steps : int, optional
+        Override ``stop.max_steps`` (the step count to stop at, counted from the start of the
+        relaxation, not of this call).
+    max_wall_time : float, optional
+        Override ``stop.max_wall_time``, seconds (``math.inf``: none).
+    checkpoint : path, optional
+        Written at the first chunk boundary after each ``output.checkpoint_interval`` seconds,
+        on SIGINT/SIGTERM and when the run stops unconverged; removed when it converges.
+    progress : bool
+        A progress line on stderr at the first chunk boundary after each ``output.progress_interval``.
+    trace : list, optional
+        One dict appended per chunk boundary (see :func:`run`).
+
+    Returns
+    -------
+    str
+        The stop reason, also in ``state.stop_reason`` (``state.converged`` says whether the
+        criteria held): ``"converged"``, ``"max_steps"`` or ``"max_wall_time"``.
+
+    Raises
+    ------
+    ValueError
+        ``max_wall_time`` not > 0.
+    ImpossibleRunError, RunInterrupted, FloatingPointError
+        As for :func:`run`.
+    """
+    engine, stop, ctl = state.engine, state.stop, state.compression
+    max_steps = int(stop.max_steps if max_steps is None else max_steps)
+    max_wall = float(stop.max_wall_time if max_wall_time is None else max_wall_time)
+    if not max_wall > 0:
+        raise ValueError(f"max_wall_time = {max_wall_time!r}: must be a number of seconds > 0 (math.inf for none)")
+    t0 = time.perf_counter()
+    base = state.wall_time_s
+
+    def clock() -> float:
+        now = time.perf_counter()
+        state.wall_time_s = base + now - t0
+        return now
+
+    last_pr = last_ck = t0
+    converged, reason = False, "max_steps"
+    with _deferred_signals() as pending:
+        try:
+            while True:
+                # a chunk boundary: everything below reads the state and decides from it alone,
+                # except the wall clock, which only says whether to print or checkpoint now
+                fr, ke_ratio, perr, _ = state.measures()
+                if trace is not None:
+                    clock()
+                    trace.append(_trace_row(state, fr, ke_ratio))
+                static = fr < stop.force_tol and ke_ratio < stop.ke_tol
+                if ctl.stage != "preload" and engine.steps >= stop.min_steps and static and perr < stop.pressure_tol:
+                    converged, reason = True, "converged"
+                    break
+                if engine.steps >= max_steps:
+                    reason = "max_steps"
+                    break
+                _check_invariants(engine, state.phi_max)
+                if pending:
+                    raise RunInterrupted(pending[0])
+                now = clock()
+                if state.wall_time_s > max_wall:
+                    reason = "max_wall_time"
+                    break
+                if now - last_pr >= stop.progress_interval:
+                    last_pr = now
+                    _say(_progress_line(state, fr, ke_ratio), progress)
+                if checkpoint is not None and now - last_ck >= stop.checkpoint_interval:
+                    last_ck = now
+                    save_checkpoint(state, checkpoint)
+                ctl.update(engine, static)
+                engine.step(min(CHUNK_STEPS - engine.steps % CHUNK_STEPS, max_steps - engine.steps))
+        except KeyboardInterrupt as exc:
+            # RunInterrupted comes at a chunk boundary; a bare KeyboardInterrupt (a handler of the
+            # caller's raising) is treated the same way
+            signum = exc.signum if isinstance(exc, RunInterrupted) else signal.SIGINT
+            if checkpoint is not None:
+                clock()
+                save_checkpoint(state, checkpoint)
+            raise RunInterrupted(signum, checkpoint, engine.steps) from None
+    clock()
+    state.converged, state.stop_reason = converged, reason
+    if checkpoint is not None:
+        if converged:
+            Path(checkpoint).unlink(missing_ok=True)
+        else:
+            save_checkpoint(state, checkpoint)
+    return reason
 
 
 def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume: bool = False,
         progress: bool = True, max_steps: int | None = None, source: str | None = None,
         threads: int | None = None, trace: list | None = None,
         max_wall_time: float | None = None) -> Packing:
-    """Relax ``packing`` to static equilibrium under ``scene``.
+    """Relax ``packing`` to static equilibrium under ``scene`` (:func:`init`, :func:`advance`, :func:`to_packing`).
 
     Parameters
     ----------
@@ -166,9 +252,9 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     mu : float, optional
         Friction coefficient μ ≥ 0, overriding the scene (μ = 0: frictionless kernel).
     checkpoint : path, optional
-        Checkpoint file, written atomically at the first chunk boundary after
-        each ``output.checkpoint_interval`` seconds, on SIGINT/SIGTERM and when
-        the run stops unconverged; removed when the run converges.
+        Checkpoint file (:mod:`relax.checkpoint`), written atomically at the first chunk boundary
+        after each ``output.checkpoint_interval`` seconds, on SIGINT/SIGTERM and when the run
+        stops unconverged; removed when the run converges.
     resume : bool
         Continue from ``checkpoint`` (same scene, μ, N and input packing, checked
         by fingerprint), bit for bit as the uninterrupted run.  A missing
@@ -180,10 +266,6 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
         Override ``stop.max_steps`` (e.g. to simulate an interrupted run in tests).
         A multiple of :data:`CHUNK_STEPS` keeps the chunk grid of the
         uninterrupted run, so that resuming gives its bits.
-    max_wall_time : float, optional
-        Override ``stop.max_wall_time`` in seconds (``math.inf``: no wall-clock stop, so
-        only the deterministic ``max_steps`` can end an unconverged run; used by the
-        N = 10⁴ sweep, whose runs may take longer than the scene's hour on a loaded machine).
     source : str, optional
         The packing's file name for messages (default: the path given, the
         scene's input file, or "random start").
@@ -193,19 +275,21 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
         (``NUMBA_NUM_THREADS``).  The results are the same bits for any number, so it is
         not part of the checkpoint's fingerprint: a run may resume with another number.
     trace : list, optional
-        If given, one dict per chunk boundary is appended: ``steps``, ``wall_s``, ``phi``,
-        ``P_pa``, ``contacts_per_grain`` (2 N_c / N, rattlers included), ``force_ratio``,
-        ``ke_ratio``, ``stage`` (of :class:`relax.compression.Compression`) — where the steps
-        of a run go (``benchmarks/bench_rlp_protocol.py``).
+        If given, one dict per chunk boundary is appended: ``steps``, ``wall_s`` (seconds in
+        this process), ``phi``, ``P_pa``, ``contacts_per_grain`` (2 N_c / N, rattlers included),
+        ``force_ratio``, ``ke_ratio``, ``stage`` (of :class:`relax.compression.Compression`) —
+        where the steps of a run go (``benchmarks/bench_rlp_protocol.py``).
+    max_wall_time : float, optional
+        Override ``stop.max_wall_time`` in seconds (``math.inf``: no wall-clock stop, so
+        only the deterministic ``max_steps`` can end an unconverged run; used by the
+        N = 10⁴ sweep, whose runs may take longer than the scene's hour on a loaded machine).
 
     Returns
     -------
     Packing
-        Positions and box in the input length unit (``info["length_scale_m"]``
-        metres per unit), the force network in ``contacts`` (``i, j, shift,
-        overlap, fn, ft, sliding``), ``particle_data`` (``rattler``,
-        ``force_residual`` N, ``torque_residual`` N·m, ``z_mech``) and the
-        ``info`` keys documented in docs/relax.md.
+        See :func:`relax.state.to_packing`: positions and box in the input length unit, the
+        force network in ``contacts``, per-grain residuals and rattlers in ``particle_data``,
+        and the ``info`` keys documented in docs/relax.md.
 
     Raises
     ------
@@ -223,202 +307,14 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
     FloatingPointError
         If the integration blows up (never happens within the stability bound).
     """
-    t_start = time.perf_counter()
-    if not isinstance(scene, Scene):
-        scene = Scene.from_toml(scene)
-    if mu is not None:
-        scene = scene.with_mu(mu)
-    mu = scene.mu
-    params = scene.params
-    if packing is None:
-        source = source or scene.input_packing or "random start"
-        packing = starting_packing(scene)
-    elif not isinstance(packing, Packing):
-        from hardpack import read
-        source = source or str(packing)
-        packing = read(packing)
-    source = source or "input packing"
-    if packing.n == 0:
-        raise ValueError(f"{source}: the packing has no grains (N = 0); nothing to relax")
-    try:
-        _validate_packing(packing, float(params.get("protocol.skin", 0.1)))
-    except ValueError as exc:   # name the file: "input packing: ..." -> "<file>: ..."
-        msg = str(exc)
-        raise ValueError(f"{source}: {msg.removeprefix('input packing: ')}") from None
-    mat = scene.material
-    length_scale = mat.length_scale_m(float(packing.radii.mean()))
-    positions, box = packing.positions.copy(), packing.box.copy()
-    phi_input = packing.packing_fraction
-    if scene.protocol == "rcp":
-        positions, box = unjam(positions, box, packing.radii, float(params["protocol.unjam_dphi"]))
-    engine = Engine(positions, packing.radii, box, scene.effects, params, mat, length_scale, mu, sort=True,
-                    threads=resolve_threads(threads, packing.n))
-    shake = float(params.get("protocol.shake", 0.0))
-    if shake > 0 and engine.servo and not resume:
-        # RCP-line unjamming: random velocities, rms shake * sqrt(P_target / rho) per component
-        rng = np.random.default_rng(scene.seed)
-        vel = rng.normal(size=engine.v.shape) * shake * math.sqrt(engine.prm[K.P_PT])
-        engine.v[:] = vel - vel.mean(axis=0)
-    n = engine.n
-    phi_max = max(PHI_MAX, engine.phi + 0.02)     # from the start state, the same on resume
-    digest = packing_digest(packing.positions, packing.radii, packing.box)
-    fp = fingerprint({k: v for k, v in params.items() if not k.startswith(_FP_EXCLUDE)}, mu, n,
-                     inputs=f"{digest}|chunk={CHUNK_STEPS}")
-    spent_before = 0.0
-    resumed_compression = None
+    state = init(scene, packing, mu=mu, threads=threads, source=source)
     if resume:
         if checkpoint is None:
             raise ValueError("resume: needs a checkpoint path")
-        arrays, header = read_checkpoint(checkpoint)
-        if header.get("input_digest") not in (None, digest):
-            raise ValueError(f"{checkpoint}: checkpoint was made from another input packing (digest "
-                             f"{header.get('input_digest')} != {digest} of this input); resume with the input "
-                             "it was made from, or delete it / drop --resume to start afresh")
-        if header.get("fingerprint") != fp:
-            raise ValueError(f"{checkpoint}: checkpoint was written for another scene, μ, N or coordinon version "
-                             f"(fingerprint {header.get('fingerprint')} != {fp}); delete it or drop --resume")
-        try:
-            engine.load_state(arrays)
-        except (KeyError, ValueError) as exc:
-            raise ValueError(f"{checkpoint}: cannot resume from it ({exc}); delete it or drop --resume") from None
-        spent_before = float(header.get("wall_time_s", 0.0))
-        resumed_compression = header.get("compression")
-        _say(f"relax: resumed from {checkpoint} at step {engine.steps}", progress)
-
-    force_tol = float(params["stop.force_tol"])
-    ke_tol = float(params["stop.ke_tol"])
-    p_tol = float(params["stop.pressure_tol"])
-    max_steps = int(params["stop.max_steps"] if max_steps is None else max_steps)
-    min_steps = int(params["stop.min_steps"])
-    max_wall = float(params["stop.max_wall_time"] if max_wall_time is None else max_wall_time)
-    if not max_wall > 0:
-        raise ValueError(f"max_wall_time = {max_wall_time!r}: must be a number of seconds > 0 (math.inf for none)")
-    ck_every = float(params["output.checkpoint_interval"])
-    pr_every = float(params["output.progress_interval"])
-    p_target = engine.prm[K.P_PT]
-    dbar = 2.0 * float(engine.R.mean())
-    ctl = Compression(scene, engine, dbar, p_tol)
-    if resume:
-        ctl.restore(resumed_compression)
-    if engine.servo:
-        p_target = ctl.pt  # a preload stage's prm holds the preload pressure, not the target
-
-    def header():
-        return {"fingerprint": fp, "input_digest": digest, "chunk_steps": CHUNK_STEPS, "scene": scene.path,
-                "mu": mu, "n": n, "steps": engine.steps, "compression": ctl.state(),
-                "wall_time_s": spent_before + time.perf_counter() - t_start}
-
-    def measures():
-        fr = engine.force_ratio()
-        mf = engine.mean_fn_red
-        ke = engine.kinetic_energy_red(in_contact_only=True) / n
-        ke_ratio = ke / (mf * dbar) if mf > 0 else math.inf
-        perr = abs(engine.pressure_red - p_target) / p_target if engine.servo else 0.0
-        return fr, ke_ratio, perr, ke
-
-    last_pr = last_ck = time.perf_counter()
-    converged = False
-    reason = "max_steps"
-    with _deferred_signals() as pending:
-        try:
-            while True:
-                # a chunk boundary: everything below reads the state and decides from it alone,
-                # except the wall clock, which only says whether to print or checkpoint now
-                fr, ke_ratio, perr, _ = measures()
-                if trace is not None:
-                    trace.append({"steps": engine.steps, "wall_s": time.perf_counter() - t_start, "phi": engine.phi,
-                                  "P_pa": engine.pressure_red * mat.shear_modulus,
-                                  "contacts_per_grain": 2.0 * float(engine.stats[K.S_NC]) / n,
-                                  "force_ratio": fr, "ke_ratio": ke_ratio, "stage": ctl.stage})
-                if ctl.stage != "preload" and engine.steps >= min_steps and fr < force_tol and ke_ratio < ke_tol and perr < p_tol:
-                    converged, reason = True, "converged"
-                    break
-                if engine.steps >= max_steps:
-                    reason = "max_steps"
-                    break
-                _check_invariants(engine, phi_max)
-                if pending:
-                    raise RunInterrupted(pending[0])
-                now = time.perf_counter()
-                if spent_before + now - t_start > max_wall:
-                    reason = "max_wall_time"
-                    break
-                if now - last_pr >= pr_every:
-                    last_pr = now
-                    _say(f"relax: step {engine.steps:>9d}  phi={engine.phi:.5f}  "
-                         f"P={engine.pressure_red * mat.shear_modulus:.4g} Pa  contacts={int(engine.stats[K.S_NC])}  "
-                         f"F_res/<f>={fr:.2e}  KE={ke_ratio:.2e}  dt={engine.prm[K.P_DT] * engine.tau_s:.3g} s",
-                         progress)
-                if checkpoint is not None and now - last_ck >= ck_every:
-                    last_ck = now
-                    write_checkpoint(checkpoint, engine.state_arrays(), header())
-                ctl.update(engine, fr < force_tol and ke_ratio < ke_tol)
-                engine.step(min(CHUNK_STEPS - engine.steps % CHUNK_STEPS, max_steps - engine.steps))
-        except KeyboardInterrupt as exc:
-            # RunInterrupted comes at a chunk boundary; a bare KeyboardInterrupt (a handler of the
-            # caller's raising) is treated the same way
-            signum = exc.signum if isinstance(exc, RunInterrupted) else signal.SIGINT
-            if checkpoint is not None:
-                write_checkpoint(checkpoint, engine.state_arrays(), header())
-            raise RunInterrupted(signum, checkpoint, engine.steps) from None
-    if checkpoint is not None:
-        if converged:
-            Path(checkpoint).unlink(missing_ok=True)
-        else:
-            write_checkpoint(checkpoint, engine.state_arrays(), header())
-    fr, ke_ratio, perr, ke = measures()
-    wall = spent_before + time.perf_counter() - t_start
-    out = _result(scene, packing, engine, mu, converged, reason, fr, ke, wall, length_scale, phi_input)
-    out.info.update(ctl.info(mat.shear_modulus))
-    _say(f"relax: {reason} after {engine.steps} steps, {wall:.1f} s: phi={out.packing_fraction:.5f} "
+        load_checkpoint(state, checkpoint, progress=progress)
+    reason = advance(state, max_steps=max_steps, max_wall_time=max_wall_time, checkpoint=checkpoint,
+                     progress=progress, trace=trace)
+    out = to_packing(state)
+    _say(f"relax: {reason} after {state.steps} steps, {state.wall_time_s:.1f} s: phi={out.packing_fraction:.5f} "
          f"Z={out.info['Z']:.4f} P={out.info['pressure']:.4g} Pa rattlers={out.info['n_rattlers']}", progress)
     return out
-
-
-def _result(scene, packing, engine: Engine, mu, converged, reason, fr, ke, wall, length_scale, phi_input):
-    table = engine.evaluate()
-    n = engine.n
-    k = scene.rattler_min_contacts(mu)
-    Z, rattler, z_mech = mechanical_coordination(n, table["i"], table["j"], k)
-    vol_m3 = float(np.prod(engine.box)) * length_scale ** 3
-    stress = stress_tensor(table["rij"] * length_scale, table["fn"], table["ft"], vol_m3)
-    pressure = float(np.trace(stress) / 3.0)
-    back = engine.to_input_order
-    force_res = back(engine.f * engine.force_n)
-    torque_res = back(engine.tq * engine.force_n * length_scale) if engine.rot else np.zeros((n, 3))
-    info = {}
-    for key, value in packing.info.items():
-        info[key if key.startswith("input_") else f"input_{key}"] = value
-    info.update({
-        "stage": "relax", "scene": str(scene.path) if scene.path else scene.name, "scene_name": scene.name,
-        "protocol": scene.protocol, "mu": float(mu), "effects": sorted(engine.effects if mu > 0 else
-                                                                      set(engine.effects) - {"friction"}),
-        "Z": float(Z), "n_rattlers": int(rattler.sum()),
-        "rattler_rule": f"iterative: fewer than {k} force-carrying contacts with non-rattlers",
-        "rattler_min_contacts": int(k),
-        "pressure": pressure, "stress": stress,
-        "target_pressure": float(scene.params.get("effects.pressure.target", float("nan"))),
-        "converged": bool(converged), "stop_reason": reason, "steps": int(engine.steps),
-        "wall_time_s": float(wall), "threads": int(engine.threads), "ke_per_grain": float(ke * engine.energy_j),
-        "max_unbalanced_force_ratio": float(fr), "length_scale_m": float(length_scale),
-        "time_unit_s": float(engine.tau_s), "simulated_time_s": float(engine.prm[K.P_TIME] * engine.tau_s),
-        "phi": float(engine.phi), "phi_input": float(phi_input), "n_contacts": int(table["i"].shape[0]),
-        "sliding_fraction": float(table["sliding"].mean()) if table["i"].shape[0] else 0.0,
-        "shear_modulus_pa": scene.material.shear_modulus, "poisson_ratio": scene.material.poisson_ratio,
-        "density_kg_m3": scene.material.density, "grain_radius_m": scene.material.radius,
-    })
-    contacts = {key: table[key] for key in ("i", "j", "shift", "overlap", "fn", "ft", "sliding")}
-    pdata = {"rattler": rattler, "force_residual": force_res, "torque_residual": torque_res, "z_mech": z_mech}
-    if engine.grav:  # floor and lid contacts, per grain (the contact table holds grain pairs only)
-        pdata.update(engine.wall_table())
-        info["n_wall_contacts"] = int(pdata["wall_contact"].sum())
-    pos = back(engine.x)
-    if engine.grav:
-        pos[:, 2] = np.clip(pos[:, 2], 0.0, np.nextafter(engine.box[2], 0.0))
-    vel = back(engine.v) * (1.0 / engine.tau_s)
-    return Packing(pos, back(engine.R), engine.box, velocities=vel, info=info,
-                   particle_data=pdata,
-                   contacts=contacts, contacts_attrs={"mu": float(mu), "force_unit": "N",
-                                                      "overlap_unit": "input length unit",
-                                                      "convention": "fn, ft: force on j from i; "
-                                                                    "x_j + shift*L - x_i = r_ij"})

@@ -22,39 +22,24 @@ import math
 import numpy as np
 
 from . import _kernels_step as K
+from ._engine_prm import parameter_vector
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
-from .effects import NORMAL_DAMPING, restitution_beta, rotates, tsuji_alpha
-
-
-def reference_overlap(effects, params, radii, box, estar_red) -> float:
-    """A typical contact overlap δ_ref (length unit) for the time-step cap.
-
-    With the pressure servo: the overlap of a Hertz contact carrying the mean
-    force of a packing at the target pressure, F = π d² P / (Z φ) with Z = 6,
-    φ = 0.64 (from P = Z φ F / (π d²), the contact virial of monodisperse
-    spheres).  With gravity: the same at the pressure ρ g L_z at the floor.
-    Otherwise 10⁻⁴ of a mean diameter.
-    """
-    d = 2.0 * float(np.mean(radii))
-    p_red = None
-    if "pressure" in effects:
-        p_red = params["_p_target_red"]
-    elif "gravity" in effects:
-        p_red = max(params["_g_red"] * box[2] * 0.6, 1e-300)
-    if p_red is None:
-        return 1e-4 * d
-    force = math.pi * d * d * p_red / (6.0 * 0.64)
-    rstar = d / 4.0
-    return (3.0 * force / (4.0 * estar_red * math.sqrt(rstar))) ** (2.0 / 3.0)
+from .effects import NORMAL_DAMPING, rotates
 
 
 def spatial_order(positions, radii, box) -> np.ndarray:
-    """A permutation that sorts grains by cell (cells about one diameter wide, x slowest)."""
-    d = 2.0 * float(np.max(radii))
-    nc = np.maximum(1, (np.asarray(box) / d).astype(np.int64))
-    c = np.clip((np.mod(positions, box) / box * nc).astype(np.int64), 0, nc - 1)
-    key = (c[:, 0] * nc[1] + c[:, 1]) * nc[2] + c[:, 2]
-    return np.argsort(key, kind="stable").astype(np.int64)
+    """A permutation that sorts grains by cell (cells about one diameter wide, x slowest).
+
+    :func:`hardpack.geometry.spatial_order` with the neighbour list's "fraction" cell rule.
+    """
+    from hardpack import geometry
+
+    box = np.asarray(box, dtype=np.float64)
+    nc = geometry.cell_counts(box, 2.0 * float(np.max(radii)))
+    # np.mod, not geometry.wrap: a coordinate a rounding step below 0 comes out as L and is
+    # clamped into the last cell (wrap would put it into cell 0); this order is the one of
+    # earlier versions, and with it every relaxation's bits
+    return geometry.spatial_order(np.mod(positions, box), box, nc, rule="fraction")
 
 
 class Engine:
@@ -105,6 +90,7 @@ class Engine:
         mass = 4.0 / 3.0 * math.pi * self.R ** 3
         self.mass = mass
         self.inv_m = 1.0 / mass
+        self.sq_inv_m = np.sqrt(self.inv_m)   # for the Gershgorin row sums of the pair loop
         self.x = np.ascontiguousarray(positions, dtype=np.float64).copy()
         self.v = np.zeros((n, 3))
         self.f = np.zeros((n, 3))
@@ -129,7 +115,7 @@ class Engine:
         self.hist = np.zeros((cap, 3)) if self.fric else np.zeros((0, 3))
         self.hw = np.zeros((n, 2, 2)) if (self.fric and self.grav) else np.zeros((0, 2, 2))
         self.stats = np.zeros(K.N_STATS)
-        self.prm = self._make_prm(params)
+        self.prm = parameter_vector(self, params)
         self.threads = 1
         self._kernel_args = (self.fric, self.roll, NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
                              "background_damping" in self.effects, "local_damping" in self.effects,
@@ -143,61 +129,6 @@ class Engine:
         self._emptyw = np.zeros((0, 2, 6))
         self.rec_w = self._emptyw
         self.step(0)
-
-    # ------------------------------------------------------------ parameters
-    def _make_prm(self, params) -> np.ndarray:
-        mat = self.material
-        tau = self.tau_s
-        prm = np.zeros(K.N_PRM)
-        estar = mat.effective_young_reduced
-        prm[K.P_ESTAR] = estar
-        prm[K.P_G8] = 8.0 * mat.effective_shear_reduced
-        prm[K.P_MU] = self.mu
-        mode = params.get("effects.hertz.damping", "none")
-        e = float(params.get("effects.hertz.restitution", 0.5))
-        if mode == "viscous":
-            prm[K.P_DAMP] = float(params["effects.hertz.gamma"]) * tau
-        elif mode == "restitution":
-            prm[K.P_DAMP] = -2.0 * math.sqrt(5.0 / 6.0) * restitution_beta(e)
-        elif mode == "tsuji":
-            # Tsuji et al. (1992): η = α(e) √(m* k) δ^{1/4} with F_n = k δ^{3/2}, i.e.
-            # α √(m* F_n/δ) = α √(m* (2/3) k_n) in terms of the kernel's k_n = dF_n/dδ
-            # (the convention of LAMMPS' `damping tsuji`; tests/test_relax_lammps.py)
-            prm[K.P_DAMP] = tsuji_alpha(e) * math.sqrt(2.0 / 3.0)
-        prm[K.P_XT] = float(params.get("effects.friction.tangential_damping", 1.0))
-        prm[K.P_MUR] = float(params.get("effects.rolling.mu_r", 0.0))
-        prm[K.P_GBG] = float(params.get("effects.background_damping.translational", 0.0)) * tau
-        prm[K.P_GROT] = float(params.get("effects.background_damping.rotational", 0.0)) * tau
-        prm[K.P_ALPHA] = float(params.get("effects.local_damping.alpha", 0.0))
-        d = 2.0 * float(self.R.mean())
-        local = dict(params)
-        if self.servo:
-            p_red = float(params["effects.pressure.target"]) / mat.shear_modulus
-            prm[K.P_PT] = p_red
-            prm[K.P_EDOT] = float(params["effects.pressure.max_inertial_number"]) * math.sqrt(p_red) / d
-            prm[K.P_GAIN] = float(params.get("effects.pressure.gain", 1.0))
-            local["_p_target_red"] = p_red
-        if self.grav:
-            g_red = float(params["effects.gravity.g"]) * tau * tau / self.length_scale_m
-            prm[K.P_G] = g_red
-            local["_g_red"] = g_red
-        frac = float(params.get("timestep.fraction", 0.5))
-        prm[K.P_FRAC] = frac
-        dref = reference_overlap(self.effects, local, self.R, self.box, estar)
-        # also cover the overlaps present at the start
-        from hardpack.neighbors import near_pairs
-        i, j, gap, _ = near_pairs(np.mod(self.x, self.box), self.R, self.box, 0.0, relative=False) \
-            if not self.grav else (None, None, np.zeros(0), None)
-        if gap.size:
-            dref = max(dref, float(-gap.min()))
-        rstar = float(self.R.mean()) / 2.0
-        kn = 2.0 * estar * math.sqrt(rstar * dref) * (1.0 + (3.5 * prm[K.P_G8] / (2.0 * estar) if self.fric else 0.0))
-        om2 = 12.0 * kn / float(self.mass.min())
-        prm[K.P_DTMAX] = frac * 2.0 / math.sqrt(om2)
-        prm[K.P_DT] = prm[K.P_DTMAX]
-        prm[K.P_SKIN] = self.skin
-        prm[K.P_WEPS] = 1e-12
-        return prm
 
     def set_threads(self, threads: int) -> None:
         """Run the following steps on ``threads`` threads (1: the serial kernel); the results do not change."""
@@ -276,14 +207,16 @@ class Engine:
                 self.rec_ov = np.zeros(cap)
                 self.rec_slide = np.zeros(cap, np.bool_)
                 self.rec_on = np.zeros(cap, np.bool_)
-                rec = (self.rec_fn, self.rec_ft, self.rec_ov, self.rec_slide, self.rec_on)
                 self.rec_w = np.zeros((self.n, 2, 6)) if self.grav else self._emptyw
+                rec = K.Records(self.rec_fn, self.rec_ft, self.rec_ov, self.rec_slide, self.rec_on, self.rec_w)
             else:
-                rec = (self._empty3, self._empty3, self._empty1, self._emptyb, self._emptyb)
-            args = (self.x, self.v, self.w, self.f, self.tq, self.R, self.inv_m, self.inv_I,
-                    self.box, self.box_ref, self.xref, self.periodic, self.start, self.nbj,
-                    self.nbs, self.hist, self.prm, self.stats, remaining, record, *rec, self.stiff,
-                    self.hw, self.rec_w if record else self._emptyw)
+                rec = K.Records(self._empty3, self._empty3, self._empty1, self._emptyb, self._emptyb, self._emptyw)
+            # the tuples are made per call: a rebuild or an overflow replaces the list's arrays
+            args = (K.Grains(self.R, self.inv_m, self.sq_inv_m, self.inv_I),
+                    K.Motion(self.x, self.v, self.w, self.f, self.tq, self.stiff, self.hw, self.box),
+                    K.NeighbourList(self.start, self.nbj, self.nbs, self.hist, self.xref, self.box_ref,
+                                    self.periodic),
+                    self.prm, self.stats, rec, remaining, record)
             if self.threads > 1:
                 from ._threads import numba_threads
                 with numba_threads(self.threads):
@@ -296,13 +229,103 @@ class Engine:
                 self._grow(int(self.stats[K.S_NEED] * 1.3) + 16)
                 continue
             raise FloatingPointError(
-                f"relax: non-finite velocity at step {int(self.stats[K.S_STEPS])} (time step {self.prm[K.P_DT]:.3g} τ); "
+                f"relax: non-finite velocity at step {int(self.stats[K.S_STEPS])} (time step {self.dt_red:.3g} τ); "
                 "lower timestep.fraction or add damping")
         self.steps = int(self.stats[K.S_STEPS])
+
+    # ----------------------------------------------- driver-facing properties
+    # Named access to the kernel's parameter vector ``prm`` and statistics ``stats`` (the slots of
+    # relax._kernels_step): the driver, the compression controller, tests and benchmarks use these,
+    # never the slot indices.  Reduced units (relax.units): time τ, stress G, length ℓ.
+    @property
+    def pressure_target_red(self) -> float:
+        """Target pressure P_t of the servo (reduced, G); the controller changes it between stages."""
+        return float(self.prm[K.P_PT])
+
+    @pressure_target_red.setter
+    def pressure_target_red(self, value: float) -> None:
+        self.prm[K.P_PT] = value
+
+    @property
+    def strain_rate_cap_red(self) -> float:
+        """Cap ε̇_max of the servo's strain rate |ε̇| (reduced, 1/τ); set by the compression controller."""
+        return float(self.prm[K.P_EDOT])
+
+    @strain_rate_cap_red.setter
+    def strain_rate_cap_red(self, value: float) -> None:
+        self.prm[K.P_EDOT] = value
+
+    @property
+    def dt_red(self) -> float:
+        """The time step of the last step (reduced, τ): the Gershgorin bound times the fraction, capped."""
+        return float(self.prm[K.P_DT])
+
+    @property
+    def dt_max_red(self) -> float:
+        """Cap of the adaptive time step (reduced, τ)."""
+        return float(self.prm[K.P_DTMAX])
+
+    @dt_max_red.setter
+    def dt_max_red(self, value: float) -> None:
+        self.prm[K.P_DTMAX] = value
+
+    @property
+    def timestep_fraction(self) -> float:
+        """The time step as a fraction of the stability bound 2/max_i ω_i (dimensionless)."""
+        return float(self.prm[K.P_FRAC])
+
+    @timestep_fraction.setter
+    def timestep_fraction(self, value: float) -> None:
+        self.prm[K.P_FRAC] = value
+
+    @property
+    def pending_dt_red(self) -> float:
+        """The time step whose tangential increment the next force evaluation applies (reduced, τ; 0 at a start)."""
+        return float(self.prm[K.P_PENDING])
+
+    @pending_dt_red.setter
+    def pending_dt_red(self, value: float) -> None:
+        self.prm[K.P_PENDING] = value
+
+    @property
+    def time_red(self) -> float:
+        """Simulated time since the start (reduced, τ; times ``tau_s`` for seconds)."""
+        return float(self.prm[K.P_TIME])
+
+    @property
+    def gravity_red(self) -> float:
+        """Gravitational acceleration g (reduced, ℓ/τ²; 0 without gravity)."""
+        return float(self.prm[K.P_G])
+
+    @property
+    def n_contacts(self) -> int:
+        """Grain-grain contacts at the last force evaluation (wall contacts not counted)."""
+        return int(self.stats[K.S_NC])
+
+    @property
+    def n_wall_contacts(self) -> int:
+        """Grain-wall contacts (floor and lid) at the last force evaluation (0 without gravity)."""
+        return int(self.stats[K.S_NWALL])
+
+    @property
+    def n_rebuilds(self) -> int:
+        """Neighbour-list rebuilds inside the kernel since the start (Python-side rebuilds not counted)."""
+        return int(self.stats[K.S_NBUILD])
+
+    @property
+    def max_overlap(self) -> float:
+        """Largest relative overlap δ/(R_i + R_j) at the last force evaluation (dimensionless)."""
+        return float(self.stats[K.S_MAXOV])
+
+    @property
+    def strain_rate_red(self) -> float:
+        """The servo's strain rate ε̇ of the last step (reduced, 1/τ; > 0 expands the box)."""
+        return float(self.stats[K.S_EDOT])
 
     # ------------------------------------------------------------ measures
     @property
     def pressure_red(self) -> float:
+        """Contact pressure Σ F_n r / (3V) at the last force evaluation (reduced, G)."""
         return float(self.stats[K.S_P])
 
     @property

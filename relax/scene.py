@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from hardpack.validate import toml_line
 
 from .effects import ALL_EFFECTS, NORMAL_DAMPING
 from .material import Material
@@ -103,33 +104,10 @@ _RANGES = {
 def _find_line(text: str, dotted: str) -> int | None:
     """1-based line of ``dotted`` (``section.sub.key``) in the TOML text, or None.
 
-    Looks for ``key =`` inside the ``[section]`` table, then for an inline
-    ``section = { ... key = ...}``, then for a table header ``[dotted]``,
-    then anywhere.
+    :func:`hardpack.validate.toml_line`, falling back to the key's first line in any
+    table (a scene error then still points near its cause).
     """
-    parts = dotted.split(".")
-    key = parts[-1]
-    section = ".".join(parts[:-1])
-    current = ""
-    key_re = re.compile(r"^\s*[\"']?" + re.escape(key) + r"[\"']?\s*=")
-    inline_re = re.compile(r"(^|[{,\s])" + re.escape(key) + r"\s*=")
-    header_re = re.compile(r"^\s*\[\s*([^\]]+?)\s*\]")
-    lines = text.splitlines()
-    fallback = None
-    for no, line in enumerate(lines, 1):
-        m = header_re.match(line)
-        if m:
-            current = m.group(1).strip()
-            if current == dotted:
-                return no
-            continue
-        if current == section and key_re.match(line):
-            return no
-        if section and section.split(".")[-1] in line and "{" in line and inline_re.search(line):
-            return no
-        if fallback is None and key_re.match(line):
-            fallback = no
-    return fallback
+    return toml_line(text, dotted, anywhere=True)
 
 
 @dataclass(frozen=True)

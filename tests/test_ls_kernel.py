@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hardpack._ls_collide import pair_time
-from hardpack._ls_kernel import OK_COLLISIONS, run_window
+from hardpack._ls_kernel import OK_COLLISIONS, Search, Window, run_window
 from hardpack.generator import SKIN, _capacity, _grid, init
 
 
@@ -32,9 +32,9 @@ def test_first_event_is_the_earliest_pair_collision(n, gamma, size_ratio):
     use, nc, clen, nimg = _grid(st.box, 2 * rs_max, n)
     cap = _capacity(st, st.diameters.max() + 2 * SKIN) * 4
     x, v = st.positions.copy(), st.velocities.copy()
-    status, t, ncoll, nesc, nstale, vir = run_window(x, v, st.diameters, st.box, st.sigma, gamma,
-                                                     0.1 / max(gamma, 1e-9), 1, SKIN, cap, use, nc, clen, nimg,
-                                                     1 << 40)
+    status, t, ncoll, nesc, nstale, vir = run_window(x, v, st.diameters, st.box,
+                                                     Window(st.sigma, gamma, 0.1 / max(gamma, 1e-9), 1, 1 << 40),
+                                                     Search(SKIN, cap, use, nc, clen, nimg))
     assert status == OK_COLLISIONS and ncoll == 1
     assert t == pytest.approx(ref, rel=1e-9)
 
@@ -45,8 +45,8 @@ def test_small_box_image_scan_runs_without_overlaps():
     use, nc, clen, nimg = _grid(st.box, 2 * (0.6 + SKIN), 3)
     assert not use
     x, v = st.positions.copy(), st.velocities.copy()
-    status, t, ncoll, *_ = run_window(x, v, st.diameters, st.box, st.sigma, 0.0, math.inf, 2000, SKIN,
-                                      64, use, nc, clen, nimg, 1 << 40)
+    status, t, ncoll, *_ = run_window(x, v, st.diameters, st.box, Window(st.sigma, 0.0, math.inf, 2000, 1 << 40),
+                                      Search(SKIN, 64, use, nc, clen, nimg))
     assert ncoll == 2000
     from hardpack.generator import max_overlap
     assert max_overlap(x, 0.5 * st.diameters, st.box) < 1e-12
@@ -64,7 +64,8 @@ def test_window_work_is_bounded_by_the_event_budget():
     use, nc, clen, nimg = _grid(st.box, 2 * rs_max, st.n)
     cap = _capacity(st, st.diameters.max() + 2 * SKIN)
     x, v = st.positions.copy(), st.velocities.copy()
-    status, t, ncoll, nesc, nstale, _ = run_window(x, v, st.diameters, st.box, st.sigma, gamma, 0.01 / gamma,
-                                                   20000, SKIN, cap, use, nc, clen, nimg, 2000)
+    status, t, ncoll, nesc, nstale, _ = run_window(x, v, st.diameters, st.box,
+                                                   Window(st.sigma, gamma, 0.01 / gamma, 20000, 2000),
+                                                   Search(SKIN, cap, use, nc, clen, nimg))
     assert status == EVENT_LIMIT
     assert ncoll + nesc + nstale <= 2000 and ncoll < 20000

@@ -1,6 +1,8 @@
-"""Checkpoints: atomic writes, bit-for-bit continuation (after max_steps, SIGINT, SIGTERM, SIGKILL),
-refusals (missing, corrupt, or made from another input)."""
+"""Checkpoints: the shared layout (hardpack.checkpoint: envelope, round trip, refusals of another format,
+version or stage, atomic writes), bit-for-bit continuation (after max_steps, SIGINT, SIGTERM, SIGKILL),
+refusals (missing, corrupt, older .npz, or made from another input)."""
 
+import math
 import os
 import signal
 import subprocess
@@ -56,15 +58,90 @@ def force_balance_ratio(p):
 
 
 def test_write_read_roundtrip_and_no_partial_file(tmp_path):
-    path = tmp_path / "c.npz"
+    path = tmp_path / "c.ckpt.h5"
     write_checkpoint(path, {"x": np.arange(6.0).reshape(2, 3)}, {"fingerprint": "ab", "steps": 3})
     arrays, header = read_checkpoint(path)
     assert header == {"fingerprint": "ab", "steps": 3}
     assert arrays["x"].tolist() == [[0, 1, 2], [3, 4, 5]]
-    assert [p.name for p in tmp_path.iterdir()] == ["c.npz"]   # no temporary left behind
+    assert [p.name for p in tmp_path.iterdir()] == ["c.ckpt.h5"]   # no temporary left behind
     with pytest.raises(FileNotFoundError, match="without --resume"):
-        read_checkpoint(tmp_path / "none.npz")
+        read_checkpoint(tmp_path / "none.ckpt.h5")
     assert fingerprint({"a": 1}, 0.1, 10) != fingerprint({"a": 1}, 0.2, 10)
+
+
+def test_shared_layout_envelope_and_bit_exact_round_trip(tmp_path):
+    """hardpack.checkpoint: the documented envelope (format, format_version, stage, json) and the
+    arrays under /state, read back with their dtype, shape and bits (empty arrays and NaN included)."""
+    import h5py
+
+    from hardpack import checkpoint as ck
+
+    rng = np.random.default_rng(0)
+    arrays = {"x": rng.random((7, 3)), "w": np.zeros((0, 3)), "nbs": np.arange(6, dtype=np.int32).reshape(2, 3),
+              "start": np.arange(8, dtype=np.int64), "flag": np.array([True, False]),
+              "prm": np.array([np.nan, np.inf, -0.0, 5e-324])}
+    header = {"steps": 400, "pre_phi": float("nan"), "scene": Path("/a/b.toml"), "compression": {"stage": "hold"}}
+    path = tmp_path / "s.ckpt.h5"
+    ck.write_checkpoint(path, "relax", arrays, header)
+    with h5py.File(path, "r") as f:
+        assert f.attrs["format"] == ck.CHECKPOINT_FORMAT == "coordinon.checkpoint"
+        assert f.attrs["format_version"] == ck.CHECKPOINT_VERSION == 1
+        assert f.attrs["stage"] == "relax" and "coordinon_version" in f.attrs and "created" in f.attrs
+        assert sorted(f["state"]) == sorted(arrays)
+    got, head = ck.read_checkpoint(path, "relax")
+    assert head["steps"] == 400 and math.isnan(head["pre_phi"]) and head["scene"] == "/a/b.toml"
+    assert head["compression"] == {"stage": "hold"}
+    for name, a in arrays.items():
+        assert got[name].dtype == a.dtype and got[name].shape == a.shape, name
+        assert got[name].tobytes() == a.tobytes(), name
+    with pytest.raises(ValueError, match="stage"):
+        ck.write_checkpoint(path, "sweep", arrays, header)
+
+
+def _rewrite_attr(path, name, value):
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        f.attrs[name] = value
+
+
+def test_another_version_stage_or_format_is_refused_naming_the_file_and_fix(tmp_path):
+    from hardpack import checkpoint as ck
+
+    path = tmp_path / "v.ckpt.h5"
+    ck.write_checkpoint(path, "relax", {"x": np.zeros(3)}, {})
+    _rewrite_attr(path, "format_version", 2)
+    with pytest.raises(ck.CheckpointError, match=rf"^{path}: a checkpoint of format_version 2; this coordinon "
+                                                 r"reads version 1 only; delete it and run without --resume"):
+        read_checkpoint(path)
+    ck.write_checkpoint(path, "ls", {"x": np.zeros(3)}, {})
+    with pytest.raises(ck.CheckpointError, match=rf"^{path}: a checkpoint of the LS stage \(stage 'ls'\), "
+                                                 r"not of the relax stage; give this run's own checkpoint"):
+        read_checkpoint(path)
+    # a packing file given as the checkpoint: refused, and the message does not say to delete it
+    packing = tmp_path / "packing.h5"
+    read(LS300).write(packing)
+    with pytest.raises(ck.CheckpointError, match=r"not a relax checkpoint \(format 'coordinon.packing'") as info:
+        read_checkpoint(packing)
+    assert "delete" not in str(info.value) and packing.is_file()
+    # the numpy .npz checkpoints of earlier coordinon versions: said so, not "corrupt"
+    old = tmp_path / "out.h5.ckpt.npz"
+    np.savez(old, x=np.zeros(3), _header=np.frombuffer(b"{}", dtype=np.uint8))
+    with pytest.raises(ValueError, match=rf"^{old}: a numpy .npz checkpoint, written by a coordinon older "
+                                         r"than .*cannot be resumed: delete it and run without --resume"):
+        read_checkpoint(old)
+
+
+def test_checkpoint_write_is_atomic(tmp_path):
+    """A write that fails half-way (an array h5py cannot store) leaves the earlier checkpoint as it
+    was and no temporary file beside it."""
+    path = tmp_path / "a.ckpt.h5"
+    write_checkpoint(path, {"x": np.ones(4)}, {"steps": 200})
+    before = path.read_bytes()
+    with pytest.raises(TypeError):
+        write_checkpoint(path, {"x": np.zeros(4), "bad": np.array([object()], dtype=object)}, {"steps": 400})
+    assert path.read_bytes() == before and read_checkpoint(path)[1] == {"steps": 200}
+    assert [p.name for p in tmp_path.iterdir()] == ["a.ckpt.h5"]
 
 
 def _scene(tmp_path):
@@ -80,7 +157,7 @@ def test_interrupted_run_continues_bit_for_bit(tmp_path):
     and the result is in force balance by an independent count (before the fix a resumed run was
     declared converged at once, with zero forces)."""
     sc = _scene300(tmp_path)
-    ck = tmp_path / "run.ckpt.npz"
+    ck = tmp_path / "run.ckpt.h5"
     full = relax.run(sc, None, mu=0.1, progress=False)
     assert full.info["converged"]
     k = (full.info["steps"] // 2) // CHUNK_STEPS * CHUNK_STEPS
@@ -98,7 +175,7 @@ def test_interrupted_run_continues_bit_for_bit(tmp_path):
 def test_resume_refuses_another_input(tmp_path):
     """A checkpoint made from one packing is not continued with another of the same N."""
     sc = _scene(tmp_path)
-    ck = tmp_path / "mono.ckpt.npz"
+    ck = tmp_path / "mono.ckpt.h5"
     relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, max_steps=CHUNK_STEPS)
     with pytest.raises(ValueError, match="another input packing"):
         relax.run(sc, POLY, mu=0.1, progress=False, checkpoint=ck, resume=True)
@@ -107,19 +184,19 @@ def test_resume_refuses_another_input(tmp_path):
 def test_resume_refuses_missing_and_corrupt_checkpoints(tmp_path):
     sc = _scene300(tmp_path)
     with pytest.raises(FileNotFoundError, match="nothing to resume"):
-        relax.run(sc, None, mu=0.1, progress=False, checkpoint=tmp_path / "none.npz", resume=True)
-    ck = tmp_path / "c.npz"
+        relax.run(sc, None, mu=0.1, progress=False, checkpoint=tmp_path / "none.ckpt.h5", resume=True)
+    ck = tmp_path / "c.ckpt.h5"
     relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, max_steps=CHUNK_STEPS)
     data = ck.read_bytes()
     for name, blob in (("truncated", data[: len(data) // 2]), ("garbage", b"\x00" * 100), ("empty", b"")):
-        bad = tmp_path / f"{name}.npz"
+        bad = tmp_path / f"{name}.ckpt.h5"
         bad.write_bytes(blob)
         with pytest.raises(ValueError, match=f"{bad}: not a readable relax checkpoint.*delete it"):
             relax.run(sc, None, mu=0.1, progress=False, checkpoint=bad, resume=True)
     r = subprocess.run([sys.executable, "-m", "relax", str(sc), "--mu", "0.1", "-o", str(tmp_path / "t.h5"),
-                        "--checkpoint", str(tmp_path / "truncated.npz"), "--resume", "-q"],
+                        "--checkpoint", str(tmp_path / "truncated.ckpt.h5"), "--resume", "-q"],
                        capture_output=True, text=True, timeout=600, cwd=ROOT)
-    assert r.returncode == 2 and "truncated.npz: not a readable relax checkpoint" in r.stderr, r.stderr
+    assert r.returncode == 2 and "truncated.ckpt.h5: not a readable relax checkpoint" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
 
 
@@ -132,7 +209,7 @@ def test_signal_then_resume_is_bit_for_bit(tmp_path, sig):
     --resume and exits 130 / 143; --resume then gives the uninterrupted run's bits, in force balance."""
     sc = _scene300(tmp_path, fraction=0.2)       # ~2·10^4 steps, ~0.7 s: time to interrupt it
     out = tmp_path / "out.h5"
-    ck = tmp_path / "out.h5.ckpt.npz"
+    ck = tmp_path / "out.h5.ckpt.h5"
     # SIGINT through `python -m relax`, SIGTERM through `coordinon relax`: both entry points
     exe = [sys.executable, "-m", "relax"] if sig == signal.SIGINT else [str(Path(sys.executable).parent / "coordinon"),
                                                                          "relax"]
@@ -163,7 +240,7 @@ def test_signal_then_resume_is_bit_for_bit(tmp_path, sig):
 def test_interrupt_in_process_raises_run_interrupted(tmp_path, monkeypatch):
     """A SIGINT arriving mid-run is held to the next chunk boundary, then checkpointed and raised."""
     sc = _scene300(tmp_path)
-    ck = tmp_path / "i.ckpt.npz"
+    ck = tmp_path / "i.ckpt.h5"
     from relax.engine import Engine
     real = Engine.step
     calls = []
@@ -183,7 +260,7 @@ def test_interrupt_in_process_raises_run_interrupted(tmp_path, monkeypatch):
 
 
 def part_ck(tmp_path, sc):
-    ck = tmp_path / "other.ckpt.npz"
+    ck = tmp_path / "other.ckpt.h5"
     relax.run(sc, None, mu=0.5, progress=False, checkpoint=ck, max_steps=10)
     return ck
 
@@ -192,7 +269,7 @@ def test_killed_process_resumes_to_same_state(tmp_path):
     """SIGKILL a `python -m relax` run after its first checkpoint; --resume reaches the same Z and φ."""
     sc = _scene(tmp_path)
     out = tmp_path / "out.h5"
-    ck = tmp_path / "out.h5.ckpt.npz"
+    ck = tmp_path / "out.h5.ckpt.h5"
     cmd = [sys.executable, "-m", "relax", str(sc), "--mu", "1", "-o", str(out), "-q"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE)
     t0 = time.time()

@@ -75,7 +75,7 @@ def test_unwritable_outputs_fail_before_work(tmp_path):
     (tmp_path / "adir.h5").mkdir()
     cases = [(["-o", tmp_path / "adir.h5"], "adir.h5' is a folder"),
              (["-o", afile / "out.h5"], "afile' is a file, not a folder"),
-             (["-o", tmp_path / "ok.h5", "--checkpoint", afile / "c.npz"], "--checkpoint"),
+             (["-o", tmp_path / "ok.h5", "--checkpoint", afile / "c.ckpt.h5"], "--checkpoint"),
              (["-o", tmp_path / "ok.h5", "--checkpoint", tmp_path / "adir.h5"], "--checkpoint"),
              (["-o", tmp_path / "missing" / "out.h5"], "does not exist")]
     for args, text in cases:
@@ -90,3 +90,14 @@ def test_resume_without_a_checkpoint_refuses(tmp_path):
     r = _relax("-o", tmp_path / "r.h5", "--resume")
     assert r.returncode == 2 and "no checkpoint" in r.stderr and "without --resume" in r.stderr, r.stderr
     assert not (tmp_path / "r.h5").exists()
+
+
+def test_resume_with_only_an_old_npz_checkpoint_says_so(tmp_path):
+    """The default checkpoint is <output>.ckpt.h5 (the shared HDF5 layout); an <output>.ckpt.npz
+    left by an older coordinon is named as such, not silently ignored or read."""
+    out = tmp_path / "r.h5"
+    (tmp_path / "r.h5.ckpt.npz").write_bytes(b"PK\x03\x04 old numpy checkpoint")
+    r = _relax("-o", out, "--resume")
+    assert r.returncode == 2 and "r.h5.ckpt.h5" in r.stderr and "r.h5.ckpt.npz" in r.stderr, r.stderr
+    assert "older coordinon version" in r.stderr and "without --resume" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()

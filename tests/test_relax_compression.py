@@ -44,7 +44,7 @@ def test_preload_resumes_bit_for_bit(tmp_path):
     # the preload's stage lives in the checkpoint: stop inside it, resume, compare with one run
     sc = scene(**{"protocol.preload_pressure": 1e5, "protocol.fast_inertial_number": 0.1})
     whole = driver.run(sc, progress=False, max_steps=12_000)
-    ck = tmp_path / "c.ckpt.npz"
+    ck = tmp_path / "c.ckpt.h5"
     driver.run(sc, progress=False, max_steps=6_000, checkpoint=ck)
     from relax.checkpoint import read_checkpoint
     assert read_checkpoint(ck)[1]["compression"]["stage"] == "preload"

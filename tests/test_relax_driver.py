@@ -11,7 +11,6 @@ from numpy.testing import assert_allclose
 import relax
 from hardpack import read
 from hardpack.packing import Packing
-from relax.protocols import random_dilute
 
 ROOT = Path(__file__).resolve().parents[1]
 RCP = ROOT / "scenes" / "rcp-line.toml"
@@ -181,7 +180,7 @@ def test_result_does_not_depend_on_the_clock(tmp_path, monkeypatch, capsys):
     ticks = iter(range(10**9))
     monkeypatch.setattr(relax.driver.time, "perf_counter", lambda: 0.25 * next(ticks))
     busy = relax.run(sc.with_params(output__progress_interval=1e-9, output__checkpoint_interval=1e-9), ls300,
-                     mu=0.1, progress=True, checkpoint=tmp_path / "b.ckpt.npz")
+                     mu=0.1, progress=True, checkpoint=tmp_path / "b.ckpt.h5")
     monkeypatch.undo()
     assert capsys.readouterr().err.count("relax: step") > 10
     assert quiet.info["converged"] and busy.info["converged"]
@@ -233,3 +232,43 @@ def test_bad_input_messages_name_the_file(tmp_path, jammed_1000):
     empty = Packing(np.zeros((0, 3)), np.zeros(0), np.ones(3))
     with pytest.raises(ValueError, match="no grains"):
         relax.run(RCP, empty, mu=0.1, progress=False, source="empty.h5")
+
+
+def test_init_advance_to_packing_gives_the_bits_of_run():
+    """The driver shape of the LS generator: relax.init -> relax.advance -> relax.to_packing is
+    relax.run, bit for bit; advancing in two calls (the first stopped on the chunk grid) gives the
+    bits of one call, with no checkpoint in between."""
+    ls300 = ROOT / "data_small" / "ls_n300_s1.h5"
+    whole = relax.run(RCP, ls300, mu=0.1, progress=False, max_steps=2000)
+    state = relax.init(RCP, ls300, mu=0.1)
+    assert isinstance(state, relax.RelaxState) and state.steps == 0 and state.mu == 0.1 and state.n == 300
+    assert state.stop_reason is None and state.source == str(ls300)
+    assert relax.advance(state, max_steps=1000, progress=False) == "max_steps" and state.steps == 1000
+    reason = relax.advance(state, max_steps=2000, progress=False)
+    assert reason == state.stop_reason == whole.info["stop_reason"] and state.converged == whole.info["converged"]
+    out = relax.to_packing(state)
+    assert out.info["steps"] == whole.info["steps"] and out.info["stop_reason"] == reason
+    for name in ("positions", "velocities", "box", "radii"):
+        assert np.array_equal(getattr(out, name), getattr(whole, name)), name
+    for key in ("i", "j", "shift", "fn", "ft", "overlap", "sliding"):
+        assert np.array_equal(out.contacts[key], whole.contacts[key]), key
+    for key in ("Z", "phi", "pressure", "max_unbalanced_force_ratio", "ke_per_grain"):
+        assert out.info[key] == whole.info[key], key
+    with pytest.raises(ValueError, match="max_wall_time = 0: must be a number of seconds > 0"):
+        relax.advance(state, max_wall_time=0, progress=False)
+
+
+def test_run_takes_explicit_keywords():
+    """relax.run is relax.driver.run, whose keywords are spelled out (no **kwargs): a misspelt
+    keyword fails at the call, and the sweep file's [relax] options are checked against them."""
+    import inspect
+
+    import relax.driver
+
+    assert relax.run is relax.driver.run
+    params = inspect.signature(relax.run).parameters
+    assert not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+    assert {"mu", "checkpoint", "resume", "progress", "max_steps", "source", "threads", "trace",
+            "max_wall_time"} <= set(params)
+    with pytest.raises(TypeError, match="max_stepz"):
+        relax.run(RCP, None, max_stepz=10)

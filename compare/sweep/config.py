@@ -24,6 +24,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from hardpack.validate import toml_line
+
 PROTOCOLS = ("rcp", "rlp")
 KINDS = ("ls", "rcp", "rlp")
 DEFAULT_RUNNER = "compare.sweep:pipeline_runner"
@@ -72,25 +74,11 @@ class SweepFileError(ValueError):
 
 # ----------------------------------------------------------------- locating keys
 def _line_of(text: str, table: str, key: str | None = None) -> int | None:
-    """1-based line of ``key`` inside ``[table]`` (or of the table header), None if not found."""
-    current = ""
-    header = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-\" ]+?)\s*\]\s*(#.*)?$")
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        m = header.match(line)
-        if m:
-            current = m.group(1).replace('"', "").replace(" ", "")
-            if key is None and current == table:
-                return lineno
-            continue
-        if key is not None:
-            # a key of a sub-table, e.g. options, may be written as "[relax.options]" or "options.x = "
-            if current == table and re.match(rf"^\s*\"?{re.escape(key)}\"?\s*[=.]", line):
-                return lineno
-            if current == "" and re.match(rf"^\s*{re.escape(table)}\.{re.escape(key)}\s*=", line):
-                return lineno
-    if key is not None:
-        return _line_of(text, f"{table}.{key}")
-    return None
+    """1-based line of ``key`` inside ``[table]`` (or of the table header), None if not found.
+
+    :func:`hardpack.validate.toml_line`; a key in another table does not count.
+    """
+    return toml_line(text, table if key is None else f"{table}.{key}")
 
 
 def _err(path, text, table, key, message) -> SweepFileError:
