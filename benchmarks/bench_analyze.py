@@ -86,10 +86,11 @@ def timed(fn, repeat=1):
 
 def bench(name, p):
     import freud
+
     from compare.analyze import analyze
 
     row = {"input": name, "N": p.n, "phi": p.packing_fraction}
-    analyze(p, progress=False) if p.n <= 20000 else None    # warm-up (numba cache, imports)
+    analyze(p, progress=False) if p.n <= 20000 else None  # warm-up (numba cache, imports)
     t, res = timed(lambda: analyze(p, progress=False))
     row["analyze_total_s"] = t
     row.update({f"analyze_{k}_s": v for k, v in res["timings"].items()})
@@ -107,11 +108,22 @@ def bench(name, p):
         import spheropack
         from spheropack import analysis as A
 
-        sp = spheropack.Packing(positions=p.positions, radii=p.radii,
-                                container=spheropack.Box(p.box.tolist(), periodic=True), status="target",
-                                density=p.packing_fraction, reduced_pressure=0.0, n_collisions=0, n_events=0,
-                                sim_time=0.0, wall_time=0.0, min_gap=0.0, shrink_factor=1.0, seed=0,
-                                growth_rate=0.0)
+        sp = spheropack.Packing(
+            positions=p.positions,
+            radii=p.radii,
+            container=spheropack.Box(p.box.tolist(), periodic=True),
+            status="target",
+            density=p.packing_fraction,
+            reduced_pressure=0.0,
+            n_collisions=0,
+            n_events=0,
+            sim_time=0.0,
+            wall_time=0.0,
+            min_gap=0.0,
+            shrink_factor=1.0,
+            seed=0,
+            growth_rate=0.0,
+        )
         t, ratt = timed(lambda: A.rattlers(sp, tol=1e-6, method="contacts"))
         row["spheropack_rattlers_s"] = t
         row["spheropack_n_rattlers"] = int(ratt.sum())
@@ -131,8 +143,11 @@ def tiled(tiles):
     base = read_xyzd(VALIDATION, diameter=1.0)
     sh = np.array([[a, b, c] for a in range(tiles[0]) for b in range(tiles[1]) for c in range(tiles[2])], float)
     sh *= base.box
-    return Packing((base.positions[None] + sh[:, None]).reshape(-1, 3), np.tile(base.radii, len(sh)),
-                   base.box * np.array(tiles, float))
+    return Packing(
+        (base.positions[None] + sh[:, None]).reshape(-1, 3),
+        np.tile(base.radii, len(sh)),
+        base.box * np.array(tiles, float),
+    )
 
 
 def child(path, threads):
@@ -142,9 +157,10 @@ def child(path, threads):
 
     t0, c0 = time.perf_counter(), time.process_time()
     import freud
+
     from compare.analyze import analyze
 
-    analyze(tiled((1, 1, 1)), progress=False, threads=threads)           # warm-up: imports, numba cache
+    analyze(tiled((1, 1, 1)), progress=False, threads=threads)  # warm-up: imports, numba cache
     row = {"threads": threads, "warmup_wall_s": time.perf_counter() - t0, "load_before": list(os.getloadavg())}
     t, c = time.perf_counter(), time.process_time()
     res = analyze(path, progress=False, threads=threads)
@@ -152,15 +168,17 @@ def child(path, threads):
     row["analyze_cpu_s"] = time.process_time() - c
     row.update({f"{k}_s": v for k, v in res["timings"].items()})
     row["N"], row["Z"], row["z"], row["ws_mean"] = res["N"], res["Z"], res["z"], res["ws_mean"]
-    row["peak_rss_gib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20
+    row["peak_rss_gib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     from hardpack import read
 
     p = read(path)
     freud.parallel.set_num_threads(threads)
     box = freud.box.Box(*p.box)
     pts = box.wrap(p.positions - p.box / 2)
-    for key, fn in (("freud_voronoi", lambda: freud.locality.Voronoi().compute((box, pts))),
-                    ("freud_rdf", lambda: freud.density.RDF(bins=600, r_max=2.2 * p.mean_diameter).compute((box, pts)))):
+    for key, fn in (
+        ("freud_voronoi", lambda: freud.locality.Voronoi().compute((box, pts))),
+        ("freud_rdf", lambda: freud.density.RDF(bins=600, r_max=2.2 * p.mean_diameter).compute((box, pts))),
+    ):
         t, c = time.perf_counter(), time.process_time()
         fn()
         row[f"{key}_wall_s"], row[f"{key}_cpu_s"] = time.perf_counter() - t, time.process_time() - c
@@ -192,23 +210,28 @@ def profile(n, threads):
         t, c = time.perf_counter(), time.process_time()
         r = fn()
         out["pieces"][name] = {"wall_s": time.perf_counter() - t, "cpu_s": time.process_time() - c}
-        print(f"{name:34s} wall {out['pieces'][name]['wall_s']:7.2f}  CPU {out['pieces'][name]['cpu_s']:7.2f}",
-              flush=True)
+        print(
+            f"{name:34s} wall {out['pieces'][name]['wall_s']:7.2f}  CPU {out['pieces'][name]['cpu_s']:7.2f}", flush=True
+        )
         return r
 
-    small = tiled((1, 1, 1))                                                  # warm-up: numba cache
+    small = tiled((1, 1, 1))  # warm-up: numba cache
     scan_pairs(small.positions, small.radii, small.box, 0.1, 0.04, [0.0], [-1.0])
     piece("overlap check (hardpack)", lambda: check_overlaps(p.positions, p.radii, p.box))
     dr = np.linspace(0.0, 1.2, 601)
-    s = piece("pair scan (g_z + near pairs)", lambda: scan_pairs(p.positions, p.radii, p.box, 1.2 + 2e-6, 0.04,
-                                                                  dr + 1e-6, dr - 1.0))
+    s = piece(
+        "pair scan (g_z + near pairs)",
+        lambda: scan_pairs(p.positions, p.radii, p.box, 1.2 + 2e-6, 0.04, dr + 1e-6, dr - 1.0),
+    )
     piece("coordination + rattlers", lambda: Coordination().compute(p, pairs=(s.i, s.j, s.gap)))
     box, pts, ell = V._freud_box_points(p)
     vor = freud.locality.Voronoi()
     piece("freud Voronoi (voro++)", lambda: vor.compute((box, pts)))
     nl = vor.nlist
-    i, j = piece("freud neighbour list to int64", lambda: (np.array(nl.query_point_indices, dtype=np.int64),
-                                                           np.array(nl.point_indices, dtype=np.int64)))
+    i, j = piece(
+        "freud neighbour list to int64",
+        lambda: (np.array(nl.query_point_indices, dtype=np.int64), np.array(nl.point_indices, dtype=np.int64)),
+    )
     vec = piece("face vectors (float64)", lambda: K.face_vectors(p.positions, p.box, i, j, np.asarray(nl.vectors), ell))
     start, perm = piece("CSR order", lambda: K.csr_order(p.n, i))
     unit, off = piece("CSR rows", lambda: K.plane_rows(vec, perm))
@@ -218,6 +241,7 @@ def profile(n, threads):
         row[perm] = np.arange(row.size)
         rs, rp = K.csr_order(p.n, j)
         return rs, row[rp]
+
     rs, rr = piece("reversed face index", reverse)
     piece("float64 refinement", lambda: K.halfspace_volumes_both(start, unit, off, rs, rr, 1e-9 * ell))
     dirs, w = V.fibonacci_directions(400, 0)
@@ -225,6 +249,7 @@ def profile(n, threads):
     out["load_after"] = list(os.getloadavg())
     res = HERE / "results" / "analyze_profile.json"
     from hardpack.atomic import atomic_path
+
     with atomic_path(res, suffix=".json") as tmp:
         Path(tmp).write_text(json.dumps({"machine": machine(), **out}, indent=1))
     print(f"wrote {res}")
@@ -242,19 +267,24 @@ def scaling(sizes, threads):
             tiled(TILES[n]).write(path)
             for t in threads:
                 print(f"# N={n} threads={t} ...", file=sys.stderr, flush=True)
-                out = subprocess.run([sys.executable, __file__, "--child", str(path), str(t)], check=True,
-                                     capture_output=True, text=True).stdout
+                out = subprocess.run(
+                    [sys.executable, __file__, "--child", str(path), str(t)], check=True, capture_output=True, text=True
+                ).stdout
                 rows.append(json.loads(out.strip().splitlines()[-1]))
                 r = rows[-1]
-                print(f"N={r['N']} threads={t}: analyze {r['analyze_wall_s']:.1f} s wall, {r['analyze_cpu_s']:.1f} s "
-                      f"CPU (gz {r['gz_s']:.2f}, rattlers {r['rattlers_s']:.2f}, voronoi {r['voronoi_s']:.1f}, "
-                      f"ws {r['ws_s']:.1f}); peak RSS {r['peak_rss_gib']:.2f} GiB; freud Voronoi "
-                      f"{r['freud_voronoi_wall_s']:.1f} s, RDF {r['freud_rdf_wall_s']:.1f} s; load "
-                      f"{r['load_before'][0]:.1f}/{r['load_after'][0]:.1f}", flush=True)
+                print(
+                    f"N={r['N']} threads={t}: analyze {r['analyze_wall_s']:.1f} s wall, {r['analyze_cpu_s']:.1f} s "
+                    f"CPU (gz {r['gz_s']:.2f}, rattlers {r['rattlers_s']:.2f}, voronoi {r['voronoi_s']:.1f}, "
+                    f"ws {r['ws_s']:.1f}); peak RSS {r['peak_rss_gib']:.2f} GiB; freud Voronoi "
+                    f"{r['freud_voronoi_wall_s']:.1f} s, RDF {r['freud_rdf_wall_s']:.1f} s; load "
+                    f"{r['load_before'][0]:.1f}/{r['load_after'][0]:.1f}",
+                    flush=True,
+                )
     info["loadavg_after"] = list(__import__("os").getloadavg())
     out = HERE / "results" / "analyze_scaling.json"
     out.parent.mkdir(exist_ok=True)
     from hardpack.atomic import atomic_path
+
     with atomic_path(out, suffix=".json") as tmp:
         Path(tmp).write_text(json.dumps({"machine": info, "rows": rows}, indent=1))
     print(f"wrote {out}")
@@ -283,16 +313,30 @@ def main():
         print(f"# {name}: N={p.n} ...", file=sys.stderr, flush=True)
         rows.append(bench(name, p))
     info["loadavg_after"] = list(__import__("os").getloadavg())
-    cols = ["input", "N", "phi", "analyze_total_s", "analyze_gz_s", "analyze_rattlers_s", "analyze_voronoi_s",
-            "analyze_ws_s", "freud_voronoi_s", "freud_rdf_s", "spheropack_rattlers_s", "spheropack_rdf_s"]
-    print(f"machine: {info['platform']}, {info['cpu_count']} cores, load {info['loadavg_1_5_15']} "
-          "(timings on one thread)")
+    cols = [
+        "input",
+        "N",
+        "phi",
+        "analyze_total_s",
+        "analyze_gz_s",
+        "analyze_rattlers_s",
+        "analyze_voronoi_s",
+        "analyze_ws_s",
+        "freud_voronoi_s",
+        "freud_rdf_s",
+        "spheropack_rattlers_s",
+        "spheropack_rdf_s",
+    ]
+    print(
+        f"machine: {info['platform']}, {info['cpu_count']} cores, load {info['loadavg_1_5_15']} (timings on one thread)"
+    )
     print(" | ".join(cols))
     for r in rows:
         print(" | ".join(f"{r.get(c):.3g}" if isinstance(r.get(c), float) else str(r.get(c)) for c in cols))
     out = HERE / "results" / "analyze.json"
     out.parent.mkdir(exist_ok=True)
     from hardpack.atomic import atomic_path
+
     with atomic_path(out, suffix=".json") as tmp:
         Path(tmp).write_text(json.dumps({"machine": info, "threads": 1, "rows": rows}, indent=1))
     print(f"wrote {out}")

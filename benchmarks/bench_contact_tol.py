@@ -18,9 +18,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from _machine import machine  # noqa: E402
 
+from compare.coordination import Coordination, hard_sphere_contacts  # noqa: E402
 from hardpack import read  # noqa: E402
 from hardpack.export import read_xyzd  # noqa: E402
-from compare.coordination import Coordination, hard_sphere_contacts  # noqa: E402
 
 VALIDATION = HERE.parent / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd"
 TOLS = (1e-12, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 4e-2)
@@ -31,7 +31,7 @@ def main():
     inputs = [("validation N=10000", read_xyzd(VALIDATION, diameter=1.0))]
     for path in sorted((HERE.parent / "data_small").glob("*.h5")):
         if path.name.endswith(".ckpt.h5"):
-            continue                      # LS checkpoints of runs still in progress
+            continue  # LS checkpoints of runs still in progress
         try:
             inputs.append((path.name, read(path)))
         except (OSError, ValueError) as exc:
@@ -42,9 +42,18 @@ def main():
         pairs = hard_sphere_contacts(p, contact_tol=max(TOLS))
         for tol in TOLS:
             c = Coordination(contact_tol=tol, dr=0.04).compute(p, pairs=pairs)
-            rows.append({"input": name, "N": p.n, "phi": p.packing_fraction, "contact_tol": tol, "Z": c.Z,
-                         "Z_gz0": c.Z_gz0, "n_rattlers": c.n_rattlers,
-                         "rattler_fraction": c.n_rattlers / p.n})
+            rows.append(
+                {
+                    "input": name,
+                    "N": p.n,
+                    "phi": p.packing_fraction,
+                    "contact_tol": tol,
+                    "Z": c.Z,
+                    "Z_gz0": c.Z_gz0,
+                    "n_rattlers": c.n_rattlers,
+                    "rattler_fraction": c.n_rattlers / p.n,
+                }
+            )
         rows[-1]["time_s_all_tols"] = time.perf_counter() - t
     print(f"machine: {info['platform']}, {info['cpu_count']} cores, load {info['loadavg_1_5_15']}")
     print("input | contact_tol | Z (non-rattlers) | g_z(0) | rattlers")
@@ -52,6 +61,7 @@ def main():
         print(f"{r['input']} | {r['contact_tol']:.0e} | {r['Z']:.4f} | {r['Z_gz0']:.4f} | {r['n_rattlers']}")
     out = HERE / "results" / "contact_tol.json"
     from hardpack.atomic import atomic_path
+
     with atomic_path(out, suffix=".json") as tmp:
         Path(tmp).write_text(json.dumps({"machine": info, "rows": rows}, indent=1))
     print(f"wrote {out}")

@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import subprocess
 import sys
 import time
@@ -41,13 +40,20 @@ from hardpack import generator as G  # noqa: E402
 def fluid_rate(n=10_000, phi=0.50, collisions=5_000_000, seed=1):
     st = G.init(n, seed=seed)
     G.run(st, growth_rate=0.1, target_phi=phi)
-    G.run(st, growth_rate=0.0, max_collisions=st.collisions + 20 * n)          # equilibrate
+    G.run(st, growth_rate=0.0, max_collisions=st.collisions + 20 * n)  # equilibrate
     c0 = st.collisions
     t0, c_0 = time.perf_counter(), time.process_time()
     G.run(st, growth_rate=0.0, max_collisions=c0 + collisions)
     dt, cpu = time.perf_counter() - t0, time.process_time() - c_0
-    return dict(N=n, phi=phi, collisions=st.collisions - c0, wall_s=dt, cpu_s=cpu,
-                coll_per_s=(st.collisions - c0) / cpu, coll_per_wall_s=(st.collisions - c0) / dt)
+    return dict(
+        N=n,
+        phi=phi,
+        collisions=st.collisions - c0,
+        wall_s=dt,
+        cpu_s=cpu,
+        coll_per_s=(st.collisions - c0) / cpu,
+        coll_per_wall_s=(st.collisions - c0) / dt,
+    )
 
 
 def z_minus_6(pk, p):
@@ -63,43 +69,82 @@ def jam(n, gamma, seed=1, final=None):
     pk = G.generate(n, seed=seed, growth_rate=gamma, final_growth_rate=final, progress=False)
     dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     dz, nr = z_minus_6(pk, pk.info["reduced_pressure"])
-    return dict(code="hardpack", N=n, growth_rate=gamma, final_growth_rate=final, wall_s=dt,
-                cpu_s=cpu, collisions=pk.info["collisions"], coll_per_s=pk.info["collisions"] / cpu, phi=pk.phi,
-                p=pk.info["reduced_pressure"], stop=pk.info["stop_reason"], Z_minus_6=dz, rattlers=nr,
-                max_overlap=pk.info["max_overlap"])
+    return dict(
+        code="hardpack",
+        N=n,
+        growth_rate=gamma,
+        final_growth_rate=final,
+        wall_s=dt,
+        cpu_s=cpu,
+        collisions=pk.info["collisions"],
+        coll_per_s=pk.info["collisions"] / cpu,
+        phi=pk.phi,
+        p=pk.info["reduced_pressure"],
+        stop=pk.info["stop_reason"],
+        Z_minus_6=dz,
+        rattlers=nr,
+        max_overlap=pk.info["max_overlap"],
+    )
 
 
 def jam_spheropack(n, gamma, seed=1):
     import spheropack
     from spheropack import stop
+
     t0, c0 = time.perf_counter(), time.process_time()
     r = spheropack.pack(n, density="max", growth_rate=gamma, stop=[stop.Pressure(1e12)], seed=seed)
     dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     L = np.asarray(r.container.lengths, float)
     pk = hardpack.Packing(np.mod(r.positions, L), r.radii, L)
     dz, nr = z_minus_6(pk, max(r.reduced_pressure, 1.0))
-    return dict(code=f"spheropack {spheropack.__version__}", N=n, growth_rate=gamma, wall_s=dt, cpu_s=cpu,
-                collisions=int(r.n_collisions), coll_per_s=r.n_collisions / cpu, phi=float(r.density),
-                p=float(r.reduced_pressure), stop=r.status, Z_minus_6=dz, rattlers=nr)
+    return dict(
+        code=f"spheropack {spheropack.__version__}",
+        N=n,
+        growth_rate=gamma,
+        wall_s=dt,
+        cpu_s=cpu,
+        collisions=int(r.n_collisions),
+        coll_per_s=r.n_collisions / cpu,
+        phi=float(r.density),
+        p=float(r.reduced_pressure),
+        stop=r.status,
+        Z_minus_6=dz,
+        rattlers=nr,
+    )
 
 
 def peak_memory(n):
-    code = ("import resource,sys; sys.path.insert(0, %r); from hardpack import generator as G; "
-            "st=G.init(%d, seed=1); G.run(st, growth_rate=0.1, target_phi=0.5); "
-            "G.run(st, growth_rate=0.0, max_collisions=st.collisions+2000000); "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)") % (str(ROOT), n)
+    code = (
+        "import resource,sys; sys.path.insert(0, %r); from hardpack import generator as G; "
+        "st=G.init(%d, seed=1); G.run(st, growth_rate=0.1, target_phi=0.5); "
+        "G.run(st, growth_rate=0.0, max_collisions=st.collisions+2000000); "
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    ) % (str(ROOT), n)
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     kb = int(out.stdout.strip().splitlines()[-1])
     # baseline: the same interpreter with every generator kernel loaded (a tiny jam), so that the
     # increment is the generator's own O(N) memory, not numba loading its cached machine code
-    base = subprocess.run([sys.executable, "-c", "import resource,sys; sys.path.insert(0, %r); "
-                           "from hardpack import generator as G; G.generate(50, seed=1, progress=False); "
-                           "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)" % str(ROOT)],
-                          capture_output=True, text=True, check=True)
+    base = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import resource,sys; sys.path.insert(0, %r); "
+            "from hardpack import generator as G; G.generate(50, seed=1, progress=False); "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)" % str(ROOT),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     kb0 = int(base.stdout.strip().splitlines()[-1])
-    return dict(N=n, peak_rss_MiB=kb / 1024, baseline_rss_MiB=kb0 / 1024, increment_MiB=(kb - kb0) / 1024,
-                wall_s=time.perf_counter() - t0)
+    return dict(
+        N=n,
+        peak_rss_MiB=kb / 1024,
+        baseline_rss_MiB=kb0 / 1024,
+        increment_MiB=(kb - kb0) / 1024,
+        wall_s=time.perf_counter() - t0,
+    )
 
 
 def accuracy_table(n=1000, seed=1):
@@ -111,11 +156,25 @@ def accuracy_table(n=1000, seed=1):
             G.run(st, growth_rate=gamma, stop_pressure=sp, final_growth_rate=final)
             pk = G.to_packing(st)
             dz, nr = z_minus_6(pk, st.reduced_pressure)
-            rows.append(dict(N=n, growth_rate=gamma, final_growth_rate=final, stop_pressure=sp,
-                             phi=pk.phi, p=st.reduced_pressure, Z_minus_6=dz, rattlers=nr,
-                             collisions=st.collisions, cpu_s=time.process_time() - t0))
-            print(f"  accuracy: γ={gamma} final={final} p≥{sp:.0e}: φ={pk.phi:.5f} Z−6={dz:+.3f} "
-                  f"coll={st.collisions:.3e} cpu={rows[-1]['cpu_s']:.1f}s", flush=True)
+            rows.append(
+                dict(
+                    N=n,
+                    growth_rate=gamma,
+                    final_growth_rate=final,
+                    stop_pressure=sp,
+                    phi=pk.phi,
+                    p=st.reduced_pressure,
+                    Z_minus_6=dz,
+                    rattlers=nr,
+                    collisions=st.collisions,
+                    cpu_s=time.process_time() - t0,
+                )
+            )
+            print(
+                f"  accuracy: γ={gamma} final={final} p≥{sp:.0e}: φ={pk.phi:.5f} Z−6={dz:+.3f} "
+                f"coll={st.collisions:.3e} cpu={rows[-1]['cpu_s']:.1f}s",
+                flush=True,
+            )
     return rows
 
 
@@ -128,9 +187,17 @@ def main(argv=None):
     ap.add_argument("--output", default=str(ROOT / "benchmarks" / "results" / "ls.json"))
     args = ap.parse_args(argv)
 
-    res = dict(machine=dict(platform=platform.platform(), python=sys.version.split()[0],
-                            cpu_count=os.cpu_count(), load_avg=os.getloadavg()),
-               hardpack_version=hardpack.__version__, jams=[], notes=[])
+    res = dict(
+        machine=dict(
+            platform=platform.platform(),
+            python=sys.version.split()[0],
+            cpu_count=os.cpu_count(),
+            load_avg=os.getloadavg(),
+        ),
+        hardpack_version=hardpack.__version__,
+        jams=[],
+        notes=[],
+    )
     G.generate(50, seed=1, progress=False)  # compile (cached) outside the timings
     print("fluid φ=0.50, N=10^4 ...", flush=True)
     res["fluid"] = fluid_rate()
@@ -145,19 +212,26 @@ def main(argv=None):
     for n, g in cases:
         r = jam(n, g)
         res["jams"].append(r)
-        print(f"  hardpack N={n} γ={g}: cpu {r['cpu_s']:.1f}s wall {r['wall_s']:.1f}s coll={r['collisions']:.3e} φ={r['phi']:.5f} "
-              f"p={r['p']:.2e} Z−6={r['Z_minus_6']:+.3f}", flush=True)
+        print(
+            f"  hardpack N={n} γ={g}: cpu {r['cpu_s']:.1f}s wall {r['wall_s']:.1f}s coll={r['collisions']:.3e} φ={r['phi']:.5f} "
+            f"p={r['p']:.2e} Z−6={r['Z_minus_6']:+.3f}",
+            flush=True,
+        )
     if not args.no_spheropack:
         try:
             import spheropack  # noqa: F401
+
             sp_cases = [(1000, 0.1), (1000, 0.01)] + ([] if args.quick else [(10_000, 0.1)])
             if args.big:
                 sp_cases += [(10_000, 0.02)]
             for n, g in sp_cases:
                 r = jam_spheropack(n, g)
                 res["jams"].append(r)
-                print(f"  {r['code']} N={n} γ={g}: cpu {r['cpu_s']:.1f}s wall {r['wall_s']:.1f}s coll={r['collisions']:.3e} "
-                      f"φ={r['phi']:.5f} p={r['p']:.2e} Z−6={r['Z_minus_6']:+.3f}", flush=True)
+                print(
+                    f"  {r['code']} N={n} γ={g}: cpu {r['cpu_s']:.1f}s wall {r['wall_s']:.1f}s coll={r['collisions']:.3e} "
+                    f"φ={r['phi']:.5f} p={r['p']:.2e} Z−6={r['Z_minus_6']:+.3f}",
+                    flush=True,
+                )
         except ImportError as exc:
             res["notes"].append(f"spheropack not importable: {exc}")
     print("peak memory N=10^5 ...", flush=True)
@@ -165,13 +239,19 @@ def main(argv=None):
     if args.accuracy:
         res["accuracy"] = accuracy_table()
     print()
-    print(f"fluid φ=0.50 N=10^4: {res['fluid']['coll_per_s']:.3e} collisions per CPU second "
-          f"({res['fluid']['coll_per_wall_s']:.3e} per wall second; load average {os.getloadavg()[0]:.1f})")
-    print(f"{'code':18s} {'N':>7s} {'γ':>7s} {'cpu s':>8s} {'collisions':>11s} {'coll/s':>9s} "
-          f"{'φ':>8s} {'p':>9s} {'Z−6':>7s}")
+    print(
+        f"fluid φ=0.50 N=10^4: {res['fluid']['coll_per_s']:.3e} collisions per CPU second "
+        f"({res['fluid']['coll_per_wall_s']:.3e} per wall second; load average {os.getloadavg()[0]:.1f})"
+    )
+    print(
+        f"{'code':18s} {'N':>7s} {'γ':>7s} {'cpu s':>8s} {'collisions':>11s} {'coll/s':>9s} "
+        f"{'φ':>8s} {'p':>9s} {'Z−6':>7s}"
+    )
     for r in res["jams"]:
-        print(f"{r['code']:18s} {r['N']:7d} {r['growth_rate']:7.0e} {r['cpu_s']:8.1f} {r['collisions']:11.3e} "
-              f"{r['coll_per_s']:9.2e} {r['phi']:8.5f} {r['p']:9.2e} {r['Z_minus_6']:+7.3f}")
+        print(
+            f"{r['code']:18s} {r['N']:7d} {r['growth_rate']:7.0e} {r['cpu_s']:8.1f} {r['collisions']:11.3e} "
+            f"{r['coll_per_s']:9.2e} {r['phi']:8.5f} {r['p']:9.2e} {r['Z_minus_6']:+7.3f}"
+        )
     m = res["memory"]
     print(f"peak RSS N=10^5: {m['peak_rss_MiB']:.0f} MiB (interpreter+numba baseline {m['baseline_rss_MiB']:.0f} MiB)")
     for note in res["notes"]:

@@ -76,10 +76,17 @@ E_RESTITUTION = 0.5
 
 def machine() -> dict:
     import numba
-    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpu_count": os.cpu_count(), "loadavg_1_5_15": list(os.getloadavg()),
-            "python": sys.version.split()[0], "numpy": np.__version__, "numba": numba.__version__,
-            "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "loadavg_1_5_15": list(os.getloadavg()),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
 
 
 def packing(n: int) -> Packing:
@@ -91,6 +98,7 @@ def packing(n: int) -> Packing:
             p = read(cache)
         else:
             import hardpack
+
             print(f"# making the LS packing N={n} (hardpack.generate, seed 1) ...", file=sys.stderr)
             p = hardpack.generate(n=n, seed=1, progress=False)
             p.write(cache)
@@ -98,11 +106,17 @@ def packing(n: int) -> Packing:
 
 
 def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1):
-    from relax.engine import Engine
     from relax import _kernels_step as K
+    from relax.engine import Engine
+
     eff = frozenset({"hertz", "friction"} if mu > 0 else {"hertz"})
-    params = {"effects.hertz.damping": "tsuji", "effects.hertz.restitution": E_RESTITUTION,
-              "effects.friction.tangential_damping": 1.0, "timestep.fraction": 0.5, "protocol.skin": 0.1}
+    params = {
+        "effects.hertz.damping": "tsuji",
+        "effects.hertz.restitution": E_RESTITUTION,
+        "effects.friction.tangential_damping": 1.0,
+        "timestep.fraction": 0.5,
+        "protocol.skin": 0.1,
+    }
     ell = MAT.length_scale_m(float(p.radii.mean()))
     e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True, threads=threads)
     e.prm[K.P_DTMAX] = dt_red
@@ -113,6 +127,7 @@ def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1):
 def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, threads=(1, 2), reps: int = 3):
     """Engines with each thread count, stepped in alternating segments; median rates per wall and CPU s."""
     from relax import _kernels_step as K
+
     engines = {}
     for th in threads:
         t0 = time.perf_counter()
@@ -130,22 +145,34 @@ def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, thread
     for th, e in engines.items():
         walls = sorted(w for w, _, _ in seg[th])
         cpus = sorted(c for _, c, _ in seg[th])
-        out[th] = {"particle_steps_per_wall_s": p.n * steps / walls[len(walls) // 2],
-                   "particle_steps_per_cpu_s": p.n * steps / cpus[len(cpus) // 2],
-                   "segments_wall_cpu_load": seg[th], "steps_per_segment": steps,
-                   "threads": e.threads, "init_incl_compile_s": e.init_s,
-                   "contacts": int(e.stats[K.S_NC]), "rebuilds": int(e.stats[K.S_NBUILD]),
-                   "bit_identical_to_threads_1": bool(all(np.array_equal(getattr(e, a), getattr(ref, a))
-                                                          for a in ("x", "v", "w", "f", "tq", "hist", "stats")))}
+        out[th] = {
+            "particle_steps_per_wall_s": p.n * steps / walls[len(walls) // 2],
+            "particle_steps_per_cpu_s": p.n * steps / cpus[len(cpus) // 2],
+            "segments_wall_cpu_load": seg[th],
+            "steps_per_segment": steps,
+            "threads": e.threads,
+            "init_incl_compile_s": e.init_s,
+            "contacts": int(e.stats[K.S_NC]),
+            "rebuilds": int(e.stats[K.S_NBUILD]),
+            "bit_identical_to_threads_1": bool(
+                all(np.array_equal(getattr(e, a), getattr(ref, a)) for a in ("x", "v", "w", "f", "tq", "hist", "stats"))
+            ),
+        }
     return out
 
 
 def bench_relax(p: Packing, mu: float, steps: int, dt_red: float):
-    from relax.engine import Engine
     from relax import _kernels_step as K
+    from relax.engine import Engine
+
     eff = frozenset({"hertz", "friction"} if mu > 0 else {"hertz"})
-    params = {"effects.hertz.damping": "tsuji", "effects.hertz.restitution": E_RESTITUTION,
-              "effects.friction.tangential_damping": 1.0, "timestep.fraction": 0.5, "protocol.skin": 0.1}
+    params = {
+        "effects.hertz.damping": "tsuji",
+        "effects.hertz.restitution": E_RESTITUTION,
+        "effects.friction.tangential_damping": 1.0,
+        "timestep.fraction": 0.5,
+        "protocol.skin": 0.1,
+    }
     ell = MAT.length_scale_m(float(p.radii.mean()))
     t0 = time.perf_counter()
     e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True)
@@ -157,18 +184,26 @@ def bench_relax(p: Packing, mu: float, steps: int, dt_red: float):
     t0, c0 = time.perf_counter(), time.process_time()
     e.step(steps)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return {"particle_steps_per_s": p.n * steps / cpu, "particle_steps_per_wall_s": p.n * steps / wall,
-            "wall_s": wall, "cpu_s": cpu, "steps": steps,
-            "init_incl_compile_s": t_init, "contacts": int(e.stats[K.S_NC]), "rebuilds": int(e.stats[K.S_NBUILD])}
+    return {
+        "particle_steps_per_s": p.n * steps / cpu,
+        "particle_steps_per_wall_s": p.n * steps / wall,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "steps": steps,
+        "init_incl_compile_s": t_init,
+        "contacts": int(e.stats[K.S_NC]),
+        "rebuilds": int(e.stats[K.S_NBUILD]),
+    }
 
 
 def _load_lammps():
     venv_lib = Path(sys.prefix) / "lib"
     for name in ("libmpi.so.12", "libmpi.so"):
-        if (venv_lib / name).is_file():      # the PyPI 'lammps' wheel links the mpich wheel's libmpi
+        if (venv_lib / name).is_file():  # the PyPI 'lammps' wheel links the mpich wheel's libmpi
             ctypes.CDLL(str(venv_lib / name), mode=ctypes.RTLD_GLOBAL)
             break
     import lammps
+
     return lammps
 
 
@@ -191,26 +226,42 @@ def bench_lammps(p: Packing, mu: float, steps: int, dt_s: float, style: str):
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         natoms = lmp.get_natoms()
         lmp.close()
-    return {"particle_steps_per_s": natoms * steps / cpu, "particle_steps_per_wall_s": natoms * steps / wall,
-            "wall_s": wall, "cpu_s": cpu, "steps": steps,
-            "version": str(lammps.__version__) if hasattr(lammps, "__version__") else "?"}
+    return {
+        "particle_steps_per_s": natoms * steps / cpu,
+        "particle_steps_per_wall_s": natoms * steps / wall,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "steps": steps,
+        "version": str(lammps.__version__) if hasattr(lammps, "__version__") else "?",
+    }
 
 
 def lammps_commands(data: Path, mu: float, dt_s: float, style: str, d: float) -> list[str]:
     E = MAT.young_modulus
     nu = MAT.poisson_ratio
     estar = E / (2 * (1 - nu * nu))
-    cmds = ["units si", "atom_style sphere", "boundary p p p", "comm_modify vel yes",
-            f"read_data {data}", f"neighbor {0.1 * d!r} bin", "neigh_modify delay 0 every 1 check yes"]
+    cmds = [
+        "units si",
+        "atom_style sphere",
+        "boundary p p p",
+        "comm_modify vel yes",
+        f"read_data {data}",
+        f"neighbor {0.1 * d!r} bin",
+        "neigh_modify delay 0 every 1 check yes",
+    ]
     if style == "granular":
-        tang = (f"tangential mindlin NULL 1.0 {mu}" if mu > 0 else "tangential linear_nohistory 1.0 0.0")
-        cmds += ["pair_style granular",
-                 f"pair_coeff * * hertz/material {E!r} {E_RESTITUTION} {nu} {tang} damping tsuji"]
+        tang = f"tangential mindlin NULL 1.0 {mu}" if mu > 0 else "tangential linear_nohistory 1.0 0.0"
+        cmds += [
+            "pair_style granular",
+            f"pair_coeff * * hertz/material {E!r} {E_RESTITUTION} {nu} {tang} damping tsuji",
+        ]
     else:
         kn = 4.0 / 3.0 * estar
-        gamma_n = 1e5   # 1/s: mild viscous normal damping (m_eff γ_n v_n), of little effect on cost
-        cmds += [f"pair_style gran/hertz/history {kn!r} {2.0 / 7.0 * kn!r} {gamma_n!r} {0.5 * gamma_n!r} {mu} 1",
-                 "pair_coeff * *"]
+        gamma_n = 1e5  # 1/s: mild viscous normal damping (m_eff γ_n v_n), of little effect on cost
+        cmds += [
+            f"pair_style gran/hertz/history {kn!r} {2.0 / 7.0 * kn!r} {gamma_n!r} {0.5 * gamma_n!r} {mu} 1",
+            "pair_coeff * *",
+        ]
     return cmds + ["fix 1 all nve/sphere", f"timestep {dt_s!r}", "thermo 0", "run 10"]
 
 
@@ -229,14 +280,26 @@ def lammps_worker(argv) -> int:
     nprocs = lmp.extract_setting("world_size")
     lmp.close()
     if rank == 0:
-        print("LAMMPS-RESULT " + json.dumps({"particle_steps_per_wall_s": natoms * steps / wall, "wall_s": wall,
-                                             "cpu_s_rank0": cpu, "steps": steps, "np": nprocs}), flush=True)
+        print(
+            "LAMMPS-RESULT "
+            + json.dumps(
+                {
+                    "particle_steps_per_wall_s": natoms * steps / wall,
+                    "wall_s": wall,
+                    "cpu_s_rank0": cpu,
+                    "steps": steps,
+                    "np": nprocs,
+                }
+            ),
+            flush=True,
+        )
     return 0
 
 
 def bench_lammps_mpi(p: Packing, mu: float, steps: int, dt_s: float, style: str, nprocs: int):
     """LAMMPS under ``mpirun -np nprocs`` (the mpich wheel's mpirun in the venv)."""
     import subprocess
+
     mpirun = Path(sys.prefix) / "bin" / "mpirun"
     if not mpirun.is_file():
         return {"error": f"no {mpirun}"}
@@ -245,8 +308,20 @@ def bench_lammps_mpi(p: Packing, mu: float, steps: int, dt_s: float, style: str,
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "p.data"
         write_lammps_data(si, data, density=MAT.density)
-        cmd = [str(mpirun), "-np", str(nprocs), sys.executable, __file__, "--lammps-worker", str(data), repr(mu),
-               str(steps), repr(dt_s), style, repr(2 * float(si.radii.mean()))]
+        cmd = [
+            str(mpirun),
+            "-np",
+            str(nprocs),
+            sys.executable,
+            __file__,
+            "--lammps-worker",
+            str(data),
+            repr(mu),
+            str(steps),
+            repr(dt_s),
+            style,
+            repr(2 * float(si.radii.mean())),
+        ]
         run = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
     for line in run.stdout.splitlines():
         if line.startswith("LAMMPS-RESULT "):
@@ -257,6 +332,7 @@ def bench_lammps_mpi(p: Packing, mu: float, steps: int, dt_s: float, style: str,
 def threads_packing(n: int) -> Packing:
     if n == 10000:
         from hardpack.export import read_xyzd
+
         p = read_xyzd(ROOT / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd", diameter=1.0)
     elif n == 100000:
         q = read(ROOT / "data_small" / "ls_n1000_s1.h5")
@@ -278,17 +354,30 @@ def threads_table(sizes, reps: int) -> dict:
         dt_s = dt_red * MAT.time_unit_s(MAT.length_scale_m(float(p.radii.mean())))
         for mu in (0.0, 0.5):
             r = bench_relax_threads(p, mu, steps, dt_red, reps=reps)
-            lmp = {f"{style}_np{k}": bench_lammps_mpi(p, mu, steps, dt_s, style, k)
-                   for style in ("granular", "legacy") for k in (1, 2)}
-            row = {"N": n, "phi": p.packing_fraction, "mu": mu, "dt_s": dt_s, "relax": r, "lammps": lmp,
-                   "loadavg_1": os.getloadavg()[0]}
+            lmp = {
+                f"{style}_np{k}": bench_lammps_mpi(p, mu, steps, dt_s, style, k)
+                for style in ("granular", "legacy")
+                for k in (1, 2)
+            }
+            row = {
+                "N": n,
+                "phi": p.packing_fraction,
+                "mu": mu,
+                "dt_s": dt_s,
+                "relax": r,
+                "lammps": lmp,
+                "loadavg_1": os.getloadavg()[0],
+            }
             rows.append(row)
             f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
-            print(f"N={n:6d} mu={mu:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
-                  f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}, "
-                  f"bits equal {r[2]['bit_identical_to_threads_1']})  LAMMPS granular np1 {f(lmp['granular_np1'])} "
-                  f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
-                  f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})", flush=True)
+            print(
+                f"N={n:6d} mu={mu:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
+                f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}, "
+                f"bits equal {r[2]['bit_identical_to_threads_1']})  LAMMPS granular np1 {f(lmp['granular_np1'])} "
+                f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
+                f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})",
+                flush=True,
+            )
     return {"rows": rows}
 
 
@@ -298,26 +387,38 @@ def time_step_red(p: Packing) -> float:
     r = float(p.radii.mean())
     delta = 0.002 * r
     kn = 2 * estar * math.sqrt(r / 2 * delta) * (1 + 3.5 * 8 * MAT.effective_shear_reduced / (2 * estar))
-    m = 4 / 3 * math.pi * r ** 3
+    m = 4 / 3 * math.pi * r**3
     return 0.2 * 2 / math.sqrt(12 * kn / m)
 
 
 def force_balance(n: int, mu: float):
     import relax
+
     out = {}
     big = packing(n)
     ls = Packing(big.positions, big.radii / 1.001, big.box)
-    for line, scene, pk in (("rcp", ROOT / "scenes" / "rcp-line.toml", ls),
-                            ("rlp", ROOT / "scenes" / "rlp-line.toml", None)):
+    for line, scene, pk in (
+        ("rcp", ROOT / "scenes" / "rcp-line.toml", ls),
+        ("rlp", ROOT / "scenes" / "rlp-line.toml", None),
+    ):
         sc = relax.Scene.from_toml(scene)
         if pk is None:
             import dataclasses
+
             sc = dataclasses.replace(sc.with_params(input__n=n), n=n)
         t0, c0 = time.perf_counter(), time.process_time()
         r = relax.run(sc, pk, mu=mu, progress=True)
-        out[line] = {"N": n, "mu": mu, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
-                     "steps": r.info["steps"], "converged": r.info["converged"], "phi": r.packing_fraction,
-                     "Z": r.info["Z"], "loadavg_1_end": os.getloadavg()[0]}
+        out[line] = {
+            "N": n,
+            "mu": mu,
+            "wall_s": time.perf_counter() - t0,
+            "cpu_s": time.process_time() - c0,
+            "steps": r.info["steps"],
+            "converged": r.info["converged"],
+            "phi": r.packing_fraction,
+            "Z": r.info["Z"],
+            "loadavg_1_end": os.getloadavg()[0],
+        }
         print(f"force balance {line} N={n} mu={mu}: {out[line]}", file=sys.stderr)
     return out
 
@@ -326,13 +427,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="N = 10^3 only, fewer steps")
     ap.add_argument("--long", action="store_true", help="also the wall time to force balance, N = 10^4, μ = 0.1")
-    ap.add_argument("--force-balance-only", action="store_true",
-                    help="only the wall time to force balance (N = 10^4, μ = 0.1), written to "
-                         "benchmarks/results/relax_force_balance.json")
+    ap.add_argument(
+        "--force-balance-only",
+        action="store_true",
+        help="only the wall time to force balance (N = 10^4, μ = 0.1), written to "
+        "benchmarks/results/relax_force_balance.json",
+    )
     ap.add_argument("--steps", type=int, default=None)
-    ap.add_argument("--threads", action="store_true",
-                    help="threads 1 and 2 at N = 10^4 and 10^5 beside LAMMPS mpirun -np 1 and 2 "
-                         "(benchmarks/results/relax_threads.json)")
+    ap.add_argument(
+        "--threads",
+        action="store_true",
+        help="threads 1 and 2 at N = 10^4 and 10^5 beside LAMMPS mpirun -np 1 and 2 "
+        "(benchmarks/results/relax_threads.json)",
+    )
     ap.add_argument("--sizes", default="10000,100000", help="with --threads: the N values")
     ap.add_argument("--reps", type=int, default=3, help="with --threads: alternating segments per thread count")
     argv = sys.argv[1:] if argv is None else argv
@@ -340,11 +447,14 @@ def main(argv=None) -> int:
         return lammps_worker(argv[1:])
     args = ap.parse_args(argv)
     if args.threads:
-        res = {"machine_start": machine(), "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
-               "note": "rates per wall second; relax 1 and 2 threads alternate in one process; LAMMPS under "
-                       "mpirun -np 1 / 2; the machine is shared (see loadavg per segment)"}
+        res = {
+            "machine_start": machine(),
+            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+            "note": "rates per wall second; relax 1 and 2 threads alternate in one process; LAMMPS under "
+            "mpirun -np 1 / 2; the machine is shared (see loadavg per segment)",
+        }
         res.update(threads_table([int(s) for s in args.sizes.split(",")], args.reps))
-        res["omp_wait_policy_used"] = os.environ.get("OMP_WAIT_POLICY")   # relax sets PASSIVE if unset
+        res["omp_wait_policy_used"] = os.environ.get("OMP_WAIT_POLICY")  # relax sets PASSIVE if unset
         res["machine_end"] = machine()
         out = ROOT / "benchmarks" / "results" / "relax_threads.json"
         with atomic_path(out) as tmp:
@@ -360,8 +470,11 @@ def main(argv=None) -> int:
         return 0
     sizes = [1000] if args.quick else [1000, 10000]
     rows = []
-    res = {"machine_start": machine(), "material": MAT.__dict__, "note":
-           "one core; the machine is shared with other jobs (see loadavg); fixed common time step"}
+    res = {
+        "machine_start": machine(),
+        "material": MAT.__dict__,
+        "note": "one core; the machine is shared with other jobs (see loadavg); fixed common time step",
+    }
     for n in sizes:
         p = packing(n)
         steps = args.steps or (2000 if args.quick else max(500, int(4e7 / n / 4)))
@@ -371,13 +484,24 @@ def main(argv=None) -> int:
             r = bench_relax(p, mu, steps, dt_red)
             g = bench_lammps(p, mu, steps, dt_s, "granular")
             leg = bench_lammps(p, mu, steps, dt_s, "legacy")
-            row = {"N": n, "phi": p.packing_fraction, "mu": mu, "dt_s": dt_s, "relax": r,
-                   "lammps_granular": g, "lammps_legacy": leg, "loadavg_1": os.getloadavg()[0]}
+            row = {
+                "N": n,
+                "phi": p.packing_fraction,
+                "mu": mu,
+                "dt_s": dt_s,
+                "relax": r,
+                "lammps_granular": g,
+                "lammps_legacy": leg,
+                "loadavg_1": os.getloadavg()[0],
+            }
             rows.append(row)
             fmt = lambda d: f"{d['particle_steps_per_s']:.3g}" if "particle_steps_per_s" in d else "n/a"  # noqa: E731
-            print(f"N={n:6d} phi={p.packing_fraction:.3f} mu={mu:3.1f}  relax {fmt(r):>9}  "
-                  f"LAMMPS granular {fmt(g):>9}  legacy {fmt(leg):>9}  particle-steps/s  "
-                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+            print(
+                f"N={n:6d} phi={p.packing_fraction:.3f} mu={mu:3.1f}  relax {fmt(r):>9}  "
+                f"LAMMPS granular {fmt(g):>9}  legacy {fmt(leg):>9}  particle-steps/s  "
+                f"(load {os.getloadavg()[0]:.1f})",
+                flush=True,
+            )
     for n in sizes:
         a = [r for r in rows if r["N"] == n]
         ratio = a[1]["relax"]["cpu_s"] / a[0]["relax"]["cpu_s"]

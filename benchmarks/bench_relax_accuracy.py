@@ -27,8 +27,7 @@ import relax  # noqa: E402
 from hardpack import read  # noqa: E402
 from hardpack.atomic import atomic_path  # noqa: E402
 
-
-MAX_STEPS = 200_000   # a run that has not converged by then is reported as such
+MAX_STEPS = 200_000  # a run that has not converged by then is reported as such
 
 
 def one(scene, p, mu, tol, frac):
@@ -36,9 +35,18 @@ def one(scene, p, mu, tol, frac):
     t0 = time.perf_counter()
     c0 = time.process_time()
     r = relax.run(sc, p, mu=mu, progress=False, max_steps=MAX_STEPS)
-    return {"mu": mu, "force_tol": tol, "fraction": frac, "Z": r.info["Z"], "phi": r.packing_fraction,
-            "steps": r.info["steps"], "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
-            "converged": r.info["converged"], "loadavg_1": os.getloadavg()[0]}
+    return {
+        "mu": mu,
+        "force_tol": tol,
+        "fraction": frac,
+        "Z": r.info["Z"],
+        "phi": r.packing_fraction,
+        "steps": r.info["steps"],
+        "wall_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - c0,
+        "converged": r.info["converged"],
+        "loadavg_1": os.getloadavg()[0],
+    }
 
 
 def main() -> int:
@@ -55,15 +63,29 @@ def main() -> int:
             r["dZ"] = abs(r["Z"] - ref["Z"])
             r["dphi"] = abs(r["phi"] - ref["phi"])
             rows.append(r)
-            print(f"mu={mu:<4} force_tol={tol:<6g} fraction={frac:<5} Z={r['Z']:.4f} |dZ|={r['dZ']:.4f} "
-                  f"phi={r['phi']:.5f} |dphi|={r['dphi']:.2e} steps={r['steps']:>7d} conv={r['converged']!s:5} wall={r['wall_s']:6.1f} s "
-                  f"cpu={r['cpu_s']:6.1f} s", flush=True)
-        print(f"mu={mu:<4} reference (force_tol=1e-5, fraction=0.25): Z={ref['Z']:.4f} phi={ref['phi']:.5f} "
-              f"steps={ref['steps']} wall={ref['wall_s']:.1f} s", flush=True)
+            print(
+                f"mu={mu:<4} force_tol={tol:<6g} fraction={frac:<5} Z={r['Z']:.4f} |dZ|={r['dZ']:.4f} "
+                f"phi={r['phi']:.5f} |dphi|={r['dphi']:.2e} steps={r['steps']:>7d} conv={r['converged']!s:5} wall={r['wall_s']:6.1f} s "
+                f"cpu={r['cpu_s']:6.1f} s",
+                flush=True,
+            )
+        print(
+            f"mu={mu:<4} reference (force_tol=1e-5, fraction=0.25): Z={ref['Z']:.4f} phi={ref['phi']:.5f} "
+            f"steps={ref['steps']} wall={ref['wall_s']:.1f} s",
+            flush=True,
+        )
     out = ROOT / "benchmarks" / "results" / "relax_accuracy.json"
-    res = {"N": p.n, "phi_input": p.packing_fraction, "scene": "scenes/rcp-line.toml", "rows": rows,
-           "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
-                       "loadavg_1_5_15": list(os.getloadavg())}}
+    res = {
+        "N": p.n,
+        "phi_input": p.packing_fraction,
+        "scene": "scenes/rcp-line.toml",
+        "rows": rows,
+        "machine": {
+            "platform": platform.platform(),
+            "cpu_count": os.cpu_count(),
+            "loadavg_1_5_15": list(os.getloadavg()),
+        },
+    }
     with atomic_path(out) as tmp:
         Path(tmp).write_text(json.dumps(res, indent=1))
     print(f"wrote {out}")

@@ -38,9 +38,13 @@ SCENE = ROOT / "scenes" / "rlp-line.toml"
 MU_INF = 1e6
 
 # the protocol before issue 13, whatever the shipped scene says now
-OLD = {"protocol.compression": "servo", "protocol.fast_inertial_number": 0.0,
-       "effects.pressure.max_inertial_number": 1e-3, "effects.pressure.target": 1e4,
-       "effects.local_damping.alpha": 0.7}
+OLD = {
+    "protocol.compression": "servo",
+    "protocol.fast_inertial_number": 0.0,
+    "effects.pressure.max_inertial_number": 1e-3,
+    "effects.pressure.target": 1e4,
+    "effects.local_damping.alpha": 0.7,
+}
 
 
 def _mu_tag(mu):
@@ -78,22 +82,40 @@ def _runs():
     # compress-and-hold
     for I in (1e-1, 1e-2, 1e-3):
         for mu in (1.0, MU_INF):
-            add("hold", f"hold_I{I:g}", mu, 1000, 1, {**OLD, "protocol.compression": "hold",
-                                                       "protocol.fast_inertial_number": I})
+            add(
+                "hold",
+                f"hold_I{I:g}",
+                mu,
+                1000,
+                1,
+                {**OLD, "protocol.compression": "hold", "protocol.fast_inertial_number": I},
+            )
     # damping screen: servo with the dilute schedule (I = 1e-2 until P = 0.1 P_t, then 1e-3)
     SCH = {**OLD, "protocol.fast_inertial_number": 1e-2, "stop.max_steps": 300_000}
     BG = "effects.background_damping."
     for g in (1e5, 1e6):
         for mu in (1.0, MU_INF):
             add("damp", f"sched_bg{g:g}", mu, 1000, 1, {**SCH, BG + "translational": g, BG + "rotational": g})
-            add("damp", f"hold_I0.01_bg{g:g}", mu, 1000, 1, {**SCH, "protocol.compression": "hold",
-                                                                BG + "translational": g, BG + "rotational": g})
+            add(
+                "damp",
+                f"hold_I0.01_bg{g:g}",
+                mu,
+                1000,
+                1,
+                {**SCH, "protocol.compression": "hold", BG + "translational": g, BG + "rotational": g},
+            )
     add("damp", "sched_alpha0.9", 1.0, 1000, 1, {**SCH, "effects.local_damping.alpha": 0.9})
     # fast servo throughout, lower target pressures
     for I in (1e-2, 3e-2):
         for pt in (1e3, 1e2):
-            add("fastP", f"old_I{I:g}_P{pt:g}", 1.0, 1000, 1, {**OLD, "effects.pressure.max_inertial_number": I,
-                                                               "effects.pressure.target": pt})
+            add(
+                "fastP",
+                f"old_I{I:g}_P{pt:g}",
+                1.0,
+                1000,
+                1,
+                {**OLD, "effects.pressure.max_inertial_number": I, "effects.pressure.target": pt},
+            )
     # around the fast servo (I = 1e-2 throughout): damping, pressure
     F = {**OLD, "effects.pressure.max_inertial_number": 1e-2, "stop.max_steps": 600_000}
     for a in (0.0, 0.3, 0.9):
@@ -104,16 +126,40 @@ def _runs():
     for mu in (0.1, 1.0, MU_INF):
         add("decomp", "fast", mu, 1000, 1, {**F, "stop.max_steps": 5_000_000}, decompress=True)
     for mu in (0.1, 1.0, MU_INF):
-        add("preload", "pre1e5", mu, 1000, 1, {**F, "protocol.preload_pressure": 1e5, "stop.max_steps": 2_000_000,
-                                               "protocol.unload_inertial_number": 1e-2})
-    add("preload", "pre1e6", 1.0, 1000, 1, {**F, "protocol.preload_pressure": 1e6, "stop.max_steps": 2_000_000,
-                                            "protocol.unload_inertial_number": 1e-2})
+        add(
+            "preload",
+            "pre1e5",
+            mu,
+            1000,
+            1,
+            {
+                **F,
+                "protocol.preload_pressure": 1e5,
+                "stop.max_steps": 2_000_000,
+                "protocol.unload_inertial_number": 1e-2,
+            },
+        )
+    add(
+        "preload",
+        "pre1e6",
+        1.0,
+        1000,
+        1,
+        {**F, "protocol.preload_pressure": 1e6, "stop.max_steps": 2_000_000, "protocol.unload_inertial_number": 1e-2},
+    )
     # the same, unloading fast (inertial number 1e-2: faster than sound crosses the box) -- the rows above
     # were run with this before protocol.unload_inertial_number existed
     for pre in (1e5, 1e6):
         for mu in (0.1, 1.0, MU_INF):
-            add("preload", f"preslow{pre:g}", mu, 1000, 1, {**F, "protocol.preload_pressure": pre,
-                                                              "stop.max_steps": 2_000_000}, decompress=True)
+            add(
+                "preload",
+                f"preslow{pre:g}",
+                mu,
+                1000,
+                1,
+                {**F, "protocol.preload_pressure": pre, "stop.max_steps": 2_000_000},
+                decompress=True,
+            )
     # confirmation at N = 2000 (3 seeds, mu = 0.3, 1, inf) and the N = 10^4 cost
     NEW = {**F, "protocol.preload_pressure": 1e5, "stop.max_steps": 3_000_000}
     for mu in (0.3, 1.0, MU_INF):
@@ -124,8 +170,14 @@ def _runs():
         add("n10k", "new", mu, 10000, 1, NEW)
         add("n10k", "fast", mu, 10000, 1, {**F, "stop.max_steps": 3_000_000})
     add("fastknobs", "fast_rolling0.01", 1.0, 1000, 1, {**F, "effects.rolling.mu_r": 0.01})
-    add("fastknobs", "fast_alpha0_e0.1", 1.0, 1000, 1, {**F, "effects.local_damping.alpha": 0.0,
-                                                         "effects.hertz.restitution": 0.1})
+    add(
+        "fastknobs",
+        "fast_alpha0_e0.1",
+        1.0,
+        1000,
+        1,
+        {**F, "effects.local_damping.alpha": 0.0, "effects.hertz.restitution": 0.1},
+    )
     for e in (0.1, 0.9):
         add("fastknobs", f"fast_e{e:g}", 1.0, 1000, 1, {**F, "effects.hertz.restitution": e})
     return R
@@ -163,8 +215,7 @@ def phases(trace, p_target, p_tol):
     last = trace[-1]
     for name, a, b in (("dilute", 0, i1), ("approach", i1, i2), ("creep", i2, len(trace) - 1)):
         ta, tb = trace[a], trace[b]
-        out[name] = {"steps": tb["steps"] - ta["steps"], "wall_s": tb["wall_s"] - ta["wall_s"],
-                     "phi_end": tb["phi"]}
+        out[name] = {"steps": tb["steps"] - ta["steps"], "wall_s": tb["wall_s"] - ta["wall_s"], "phi_end": tb["phi"]}
     out["phi_first_target"] = trace[i2]["phi"]
     out["phi_z3"] = trace[i1]["phi"]
     out["total_steps"] = last["steps"]
@@ -205,9 +256,19 @@ def decompress(engine, scene, mu, targets=(1e3, 1e2, 1e1), max_steps=300_000, I=
                 ok = True
                 break
         Z, nr = _Z(engine, scene, mu)
-        rows.append({"P_target_pa": pt, "phi": engine.phi, "Z": Z, "n_rattlers": nr, "converged": ok,
-                     "steps": engine.steps - s0, "wall_s": time.perf_counter() - t0,
-                     "P_pa": engine.pressure_red * G, "force_ratio": engine.force_ratio()})
+        rows.append(
+            {
+                "P_target_pa": pt,
+                "phi": engine.phi,
+                "Z": Z,
+                "n_rattlers": nr,
+                "converged": ok,
+                "steps": engine.steps - s0,
+                "wall_s": time.perf_counter() - t0,
+                "P_pa": engine.pressure_red * G,
+                "force_ratio": engine.force_ratio(),
+            }
+        )
     return rows
 
 
@@ -229,16 +290,33 @@ def one(name, spec):
     cpu = time.process_time() - c0
     info = out.info
     pt = float(scene.params["effects.pressure.target"])
-    rec = {"name": name, "set": setname, "mu": mu, "n": n, "seed": seed, "overrides": over,
-           "phi": info["phi"], "Z": info["Z"], "n_rattlers": info["n_rattlers"], "steps": info["steps"],
-           "wall_s": wall, "cpu_s": cpu, "converged": info["converged"], "stop_reason": info["stop_reason"],
-           "max_unbalanced_force_ratio": info["max_unbalanced_force_ratio"],
-           "static": bool(info["converged"] and info["max_unbalanced_force_ratio"] < float(scene.params["stop.force_tol"])),
-           "pressure_pa": info["pressure"], "n_holds": info.get("n_holds"),
-           "preload_phi": info.get("preload_phi"), "preload_steps": info.get("preload_steps"),
-           "phases": phases(trace, pt, float(scene.params["stop.pressure_tol"])),
-           "trace": trace[:: max(1, len(trace) // 400)],
-           "loadavg_start": list(os.getloadavg())}
+    rec = {
+        "name": name,
+        "set": setname,
+        "mu": mu,
+        "n": n,
+        "seed": seed,
+        "overrides": over,
+        "phi": info["phi"],
+        "Z": info["Z"],
+        "n_rattlers": info["n_rattlers"],
+        "steps": info["steps"],
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "converged": info["converged"],
+        "stop_reason": info["stop_reason"],
+        "max_unbalanced_force_ratio": info["max_unbalanced_force_ratio"],
+        "static": bool(
+            info["converged"] and info["max_unbalanced_force_ratio"] < float(scene.params["stop.force_tol"])
+        ),
+        "pressure_pa": info["pressure"],
+        "n_holds": info.get("n_holds"),
+        "preload_phi": info.get("preload_phi"),
+        "preload_steps": info.get("preload_steps"),
+        "phases": phases(trace, pt, float(scene.params["stop.pressure_tol"])),
+        "trace": trace[:: max(1, len(trace) // 400)],
+        "loadavg_start": list(os.getloadavg()),
+    }
     if opt.get("decompress"):
         rec["decompress"] = decompress(keep["engine"], scene, mu)
     return rec
@@ -254,16 +332,22 @@ def _worker(args):
 
 def table(results, names=None):
     rows = [r for r in results.values() if "error" not in r and (names is None or r["name"] in names)]
-    print(f"{'run':34s} {'phi':>7s} {'Z':>6s} {'ratt':>4s} {'steps':>8s} {'wall':>6s} stat "
-          f"{'dil':>7s} {'appr':>7s} {'creep':>8s} {'phi@Pt':>7s}")
+    print(
+        f"{'run':34s} {'phi':>7s} {'Z':>6s} {'ratt':>4s} {'steps':>8s} {'wall':>6s} stat "
+        f"{'dil':>7s} {'appr':>7s} {'creep':>8s} {'phi@Pt':>7s}"
+    )
     for r in sorted(rows, key=lambda r: (r["set"], r["name"])):
         ph = r["phases"]
-        print(f"{r['name']:34s} {r['phi']:.4f} {r['Z']:6.3f} {r['n_rattlers']:4d} {r['steps']:8d} "
-              f"{r['wall_s']:6.1f} {'yes' if r['static'] else 'NO ':4s} {ph['dilute']['steps']:7d} "
-              f"{ph['approach']['steps']:7d} {ph['creep']['steps']:8d} {ph['phi_first_target']:.4f}")
+        print(
+            f"{r['name']:34s} {r['phi']:.4f} {r['Z']:6.3f} {r['n_rattlers']:4d} {r['steps']:8d} "
+            f"{r['wall_s']:6.1f} {'yes' if r['static'] else 'NO ':4s} {ph['dilute']['steps']:7d} "
+            f"{ph['approach']['steps']:7d} {ph['creep']['steps']:8d} {ph['phi_first_target']:.4f}"
+        )
         for d in r.get("decompress", []):
-            print(f"   P={d['P_target_pa']:>7g} Pa  phi={d['phi']:.5f} Z={d['Z']:.3f} ratt={d['n_rattlers']} "
-                  f"steps={d['steps']} conv={d['converged']}")
+            print(
+                f"   P={d['P_target_pa']:>7g} Pa  phi={d['phi']:.5f} Z={d['Z']:.3f} ratt={d['n_rattlers']} "
+                f"steps={d['steps']} conv={d['converged']}"
+            )
 
 
 def main(argv=None):
@@ -302,8 +386,11 @@ def main(argv=None):
             if "error" in rec:
                 print(f"{rec['name']}: ERROR {rec['error']}", flush=True)
             else:
-                print(f"{rec['name']}: phi={rec['phi']:.4f} Z={rec['Z']:.3f} steps={rec['steps']} "
-                      f"wall={rec['wall_s']:.1f}s static={rec['static']}", flush=True)
+                print(
+                    f"{rec['name']}: phi={rec['phi']:.4f} Z={rec['Z']:.3f} steps={rec['steps']} "
+                    f"wall={rec['wall_s']:.1f}s static={rec['static']}",
+                    flush=True,
+                )
     table(results, set(sel))
     return 0
 

@@ -82,14 +82,29 @@ def overhead(workers: int = 2) -> tuple[float, list[dict]]:
                     execute_run(s, sleep_runner, None, {}, str(Path(tmp) / "serial"))
                 serial = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                res = run_sweep(cfg, outdir=Path(tmp) / "dask", runner=sleep_runner, analyzer=None,
-                                client=client, stream=io.StringIO(), report=False)
+                res = run_sweep(
+                    cfg,
+                    outdir=Path(tmp) / "dask",
+                    runner=sleep_runner,
+                    analyzer=None,
+                    client=client,
+                    stream=io.StringIO(),
+                    report=False,
+                )
                 dask_wall = time.perf_counter() - t0
                 assert res.exit_status == 0
             ideal = serial / workers
-            rows.append({"runs": len(specs), "sleep_s": sleep, "workers": workers, "serial_loop_s": serial,
-                         "dask_sweep_s": dask_wall, "ideal_parallel_s": ideal,
-                         "overhead_per_run_s": (dask_wall - ideal) / len(specs)})
+            rows.append(
+                {
+                    "runs": len(specs),
+                    "sleep_s": sleep,
+                    "workers": workers,
+                    "serial_loop_s": serial,
+                    "dask_sweep_s": dask_wall,
+                    "ideal_parallel_s": ideal,
+                    "overhead_per_run_s": (dask_wall - ideal) / len(specs),
+                }
+            )
     return startup, rows
 
 
@@ -98,15 +113,29 @@ def smoke(workers: int = 2) -> dict:
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        res = run_sweep(ROOT / "sweeps" / "smoke.toml", outdir=Path(tmp) / "smoke", workers=workers,
-                        stream=io.StringIO())
+        res = run_sweep(
+            ROOT / "sweeps" / "smoke.toml", outdir=Path(tmp) / "smoke", workers=workers, stream=io.StringIO()
+        )
         wall = time.perf_counter() - t0
         rows = read_index(Path(tmp) / "smoke")
-    return {"sweep": "sweeps/smoke.toml", "workers": workers, "wall_s": wall, "exit_status": res.exit_status,
-            "report": res.report is not None, "report_error": res.report_error,
-            "runs": [{"id": r["id"], "status": r["status"], "wall_s": r["wall_s"],
-                      "phi": (r["analysis"] or {}).get("phi"), "Z": (r["analysis"] or {}).get("Z")}
-                     for r in rows]}
+    return {
+        "sweep": "sweeps/smoke.toml",
+        "workers": workers,
+        "wall_s": wall,
+        "exit_status": res.exit_status,
+        "report": res.report is not None,
+        "report_error": res.report_error,
+        "runs": [
+            {
+                "id": r["id"],
+                "status": r["status"],
+                "wall_s": r["wall_s"],
+                "phi": (r["analysis"] or {}).get("phi"),
+                "Z": (r["analysis"] or {}).get("Z"),
+            }
+            for r in rows
+        ],
+    }
 
 
 def single_runs(n: int, mus=(0.0, 1.0, 1e6), seed: int = 1) -> list[dict]:
@@ -121,23 +150,57 @@ def single_runs(n: int, mus=(0.0, 1.0, 1e6), seed: int = 1) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         ls_path = Path(tmp) / "ls.h5"
         t0 = time.perf_counter()
-        ls = pipeline_runner(RunSpec(id="ls", kind="ls", n=n, seed=seed, mu=None, mu_value=None, depends=(),
-                                     scene=None, options={}, key=""))
-        rows.append({"kind": "ls", "n": n, "mu": None, "wall_s": time.perf_counter() - t0,
-                     "phi": ls.packing_fraction, "Z": None, "converged": None})
+        ls = pipeline_runner(
+            RunSpec(
+                id="ls", kind="ls", n=n, seed=seed, mu=None, mu_value=None, depends=(), scene=None, options={}, key=""
+            )
+        )
+        rows.append(
+            {
+                "kind": "ls",
+                "n": n,
+                "mu": None,
+                "wall_s": time.perf_counter() - t0,
+                "phi": ls.packing_fraction,
+                "Z": None,
+                "converged": None,
+            }
+        )
         ls.write(ls_path)
         for proto in ("rcp", "rlp"):
             for mu in mus:
-                spec = RunSpec(id=proto, kind=proto, n=n, seed=seed, mu=mu, mu_value=mu, depends=(),
-                               scene=str(ROOT / "scenes" / f"{proto}-line.toml"), options={},
-                               key="").with_inputs(ls=ls_path)
+                spec = RunSpec(
+                    id=proto,
+                    kind=proto,
+                    n=n,
+                    seed=seed,
+                    mu=mu,
+                    mu_value=mu,
+                    depends=(),
+                    scene=str(ROOT / "scenes" / f"{proto}-line.toml"),
+                    options={},
+                    key="",
+                ).with_inputs(ls=ls_path)
                 t0 = time.perf_counter()
                 p = pipeline_runner(spec)
-                rows.append({"kind": proto, "n": n, "mu": mu, "wall_s": time.perf_counter() - t0,
-                             "phi": p.packing_fraction, "Z": p.info.get("Z"), "converged": p.info.get("converged"),
-                             "steps": p.info.get("steps"), "loadavg": os.getloadavg()[0]})
-                print(f"  {proto} N={n} mu={mu:g}: {rows[-1]['wall_s']:.1f} s, phi={rows[-1]['phi']:.4f} "
-                      f"Z={rows[-1]['Z']:.3f}", flush=True)
+                rows.append(
+                    {
+                        "kind": proto,
+                        "n": n,
+                        "mu": mu,
+                        "wall_s": time.perf_counter() - t0,
+                        "phi": p.packing_fraction,
+                        "Z": p.info.get("Z"),
+                        "converged": p.info.get("converged"),
+                        "steps": p.info.get("steps"),
+                        "loadavg": os.getloadavg()[0],
+                    }
+                )
+                print(
+                    f"  {proto} N={n} mu={mu:g}: {rows[-1]['wall_s']:.1f} s, phi={rows[-1]['phi']:.4f} "
+                    f"Z={rows[-1]['Z']:.3f}",
+                    flush=True,
+                )
     return rows
 
 
@@ -159,8 +222,8 @@ n = [{n}]
 seeds = {list(range(1, n_seeds + 1))}
 mu = [{mu_list}]
 [relax]
-rcp_scene = "{ROOT / 'scenes' / 'rcp-line.toml'}"
-rlp_scene = "{ROOT / 'scenes' / 'rlp-line.toml'}"
+rcp_scene = "{ROOT / "scenes" / "rcp-line.toml"}"
+rlp_scene = "{ROOT / "scenes" / "rlp-line.toml"}"
 [analysis]
 enabled = false
 report = false
@@ -185,42 +248,78 @@ report = false
                 cost = sum(values[i][2] for i in ids)
                 if proto == "rcp":
                     cost += sum(values[f"ls_n{n}_s{s}"][2] / len(mus) for s in range(1, k + 1))
-                se = (lambda a: float(a.std(ddof=1) / np.sqrt(len(a))) if len(a) > 1 else None)
-                table.append({"protocol": proto, "mu": mu, "seeds": k, "phi_mean": float(phi.mean()),
-                              "phi_stderr": se(phi), "Z_mean": float(z.mean()), "Z_stderr": se(z),
-                              "core_s": cost})
-    return {"n": n, "mus": list(mus), "n_seeds": n_seeds, "sweep_wall_s": wall, "exit_status": res.exit_status,
-            "table": table}
+                se = lambda a: float(a.std(ddof=1) / np.sqrt(len(a))) if len(a) > 1 else None
+                table.append(
+                    {
+                        "protocol": proto,
+                        "mu": mu,
+                        "seeds": k,
+                        "phi_mean": float(phi.mean()),
+                        "phi_stderr": se(phi),
+                        "Z_mean": float(z.mean()),
+                        "Z_stderr": se(z),
+                        "core_s": cost,
+                    }
+                )
+    return {
+        "n": n,
+        "mus": list(mus),
+        "n_seeds": n_seeds,
+        "sweep_wall_s": wall,
+        "exit_status": res.exit_status,
+        "table": table,
+    }
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="also time the real smoke sweep")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--seeds", type=int, default=None, metavar="K",
-                    help="also measure the seeds knob: a real sweep N=300, mu = 0 and 1, seeds 1..K")
-    ap.add_argument("--single", type=int, default=None, metavar="N",
-                    help="also time single pipeline runs (LS, RCP and RLP at mu = 0, 1, 1e6) at this N")
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        metavar="K",
+        help="also measure the seeds knob: a real sweep N=300, mu = 0 and 1, seeds 1..K",
+    )
+    ap.add_argument(
+        "--single",
+        type=int,
+        default=None,
+        metavar="N",
+        help="also time single pipeline runs (LS, RCP and RLP at mu = 0, 1, 1e6) at this N",
+    )
     args = ap.parse_args(argv)
     from _machine import machine  # benchmarks/_machine.py
 
-    out = {"benchmark": "bench_sweep", "platform": platform.platform(), "python": sys.version.split()[0],
-           "cpu_count": os.cpu_count(), "loadavg_before": os.getloadavg(), "machine": machine()}
+    out = {
+        "benchmark": "bench_sweep",
+        "platform": platform.platform(),
+        "python": sys.version.split()[0],
+        "cpu_count": os.cpu_count(),
+        "loadavg_before": os.getloadavg(),
+        "machine": machine(),
+    }
     t_load = {}  # section -> load average (1, 5, 15 min) at its start and end
 
     def section(name, fn):
         before = os.getloadavg()
         out[name] = fn()
-        t_load[name] = {"loadavg_before": before, "loadavg_after": os.getloadavg(),
-                        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+        t_load[name] = {
+            "loadavg_before": before,
+            "loadavg_after": os.getloadavg(),
+            "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        }
 
     section("overhead", lambda: overhead(args.workers))
     out["cluster_startup_s"], out["overhead"] = out["overhead"]
     print(f"LocalCluster start-up ({args.workers} worker processes): {out['cluster_startup_s']:.2f} s")
     print(f"{'runs':>5} {'sleep/run':>9} {'serial loop':>11} {'dask sweep':>10} {'ideal':>7} {'overhead/run':>12}")
     for r in out["overhead"]:
-        print(f"{r['runs']:5d} {r['sleep_s']:8.2f}s {r['serial_loop_s']:10.2f}s {r['dask_sweep_s']:9.2f}s "
-              f"{r['ideal_parallel_s']:6.2f}s {r['overhead_per_run_s']:11.3f}s")
+        print(
+            f"{r['runs']:5d} {r['sleep_s']:8.2f}s {r['serial_loop_s']:10.2f}s {r['dask_sweep_s']:9.2f}s "
+            f"{r['ideal_parallel_s']:6.2f}s {r['overhead_per_run_s']:11.3f}s"
+        )
     if args.smoke:
         section("smoke", lambda: smoke(args.workers))
         s = out["smoke"]
@@ -232,20 +331,26 @@ def main(argv=None) -> int:
     if args.seeds:
         section("seeds", lambda: seeds_accuracy(n_seeds=args.seeds, workers=args.workers))
         acc = out["seeds"]
-        print(f"\nseeds knob: N={acc['n']}, sweep of {acc['n_seeds']} seeds took {acc['sweep_wall_s']:.1f} s "
-              f"(exit status {acc['exit_status']})")
+        print(
+            f"\nseeds knob: N={acc['n']}, sweep of {acc['n_seeds']} seeds took {acc['sweep_wall_s']:.1f} s "
+            f"(exit status {acc['exit_status']})"
+        )
         print(f"{'protocol':>8} {'mu':>4} {'seeds':>5} {'phi':>16} {'Z':>14} {'core-s':>7}")
         for r in acc["table"]:
             pe = f"±{r['phi_stderr']:.4f}" if r["phi_stderr"] is not None else "       "
             ze = f"±{r['Z_stderr']:.3f}" if r["Z_stderr"] is not None else "      "
-            print(f"{r['protocol']:>8} {r['mu']:4g} {r['seeds']:5d} {r['phi_mean']:8.4f}{pe} "
-                  f"{r['Z_mean']:7.3f}{ze} {r['core_s']:7.1f}")
+            print(
+                f"{r['protocol']:>8} {r['mu']:4g} {r['seeds']:5d} {r['phi_mean']:8.4f}{pe} "
+                f"{r['Z_mean']:7.3f}{ze} {r['core_s']:7.1f}"
+            )
     if args.single:
         print(f"\nsingle runs at N={args.single} (one after another, one process):")
         section("single_runs", lambda: single_runs(args.single))
     out["loadavg_after"] = os.getloadavg()
-    print(f"\nmachine: {out['platform']}, {out['cpu_count']} cores, load average before "
-          f"{out['loadavg_before'][0]:.2f}, after {out['loadavg_after'][0]:.2f}")
+    print(
+        f"\nmachine: {out['platform']}, {out['cpu_count']} cores, load average before "
+        f"{out['loadavg_before'][0]:.2f}, after {out['loadavg_after'][0]:.2f}"
+    )
     RESULTS.mkdir(exist_ok=True)
     from hardpack.atomic import atomic_path
 

@@ -24,9 +24,9 @@ from _machine import machine, one_core  # noqa: E402
 
 one_core()
 
+from compare.voronoi import Voronoi, VoronoiQuadrature  # noqa: E402
 from hardpack import Packing  # noqa: E402
 from hardpack.export import read_xyzd  # noqa: E402
-from compare.voronoi import Voronoi, VoronoiQuadrature  # noqa: E402
 
 VALIDATION = HERE.parent / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd"
 
@@ -34,7 +34,7 @@ VALIDATION = HERE.parent / "tests" / "data" / "packing-generation-n10000" / "pac
 def fcc(n):
     cell = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
     g = np.array([[i, j, k] for i in range(n) for j in range(n) for k in range(n)], float)
-    return Packing(((g[:, None] + cell[None])).reshape(-1, 3), 1 / (2 * math.sqrt(2)), float(n))
+    return Packing((g[:, None] + cell[None]).reshape(-1, 3), 1 / (2 * math.sqrt(2)), float(n))
 
 
 def main():
@@ -48,8 +48,15 @@ def main():
         q = VoronoiQuadrature(k).compute(p, exact)
         dt = time.perf_counter() - t
         rel = np.abs(q.volumes / exact.volumes - 1)
-        quad_rows.append({"K": k, "time_s": dt, "mean_rel_err": float(rel.mean()), "max_rel_err": float(rel.max()),
-                          "ws_mean_err": float(abs(q.ws_mean - (exact.reduced_volumes.mean() - 1)))})
+        quad_rows.append(
+            {
+                "K": k,
+                "time_s": dt,
+                "mean_rel_err": float(rel.mean()),
+                "max_rel_err": float(rel.max()),
+                "ws_mean_err": float(abs(q.ws_mean - (exact.reduced_volumes.mean() - 1))),
+            }
+        )
     ks = np.array([r["K"] for r in quad_rows], float)
     errs = np.array([r["mean_rel_err"] for r in quad_rows])
     order = float(-np.polyfit(np.log(ks), np.log(errs), 1)[0])
@@ -60,8 +67,12 @@ def main():
             t = time.perf_counter()
             v = Voronoi(refine=refine).compute(pk)
             dt = time.perf_counter() - t
-            row = {"input": name, "refine": refine, "time_s": dt,
-                   "sum_rel_err": float(abs(v.volumes.sum() / pk.volume - 1))}
+            row = {
+                "input": name,
+                "refine": refine,
+                "time_s": dt,
+                "sum_rel_err": float(abs(v.volumes.sum() / pk.volume - 1)),
+            }
             if name.startswith("FCC"):
                 row["max_rel_err_vs_V_over_N"] = float(np.abs(v.volumes / (pk.volume / pk.n) - 1).max())
             else:
@@ -72,16 +83,20 @@ def main():
     print("Eq. (vor1) quadrature on the N=10000 jammed packing (reference: exact cells)")
     print("K | time_s | mean_rel_err | max_rel_err | ws_mean_err")
     for r in quad_rows:
-        print(f"{r['K']} | {r['time_s']:.3f} | {r['mean_rel_err']:.2e} | {r['max_rel_err']:.2e} | {r['ws_mean_err']:.1e}")
+        print(
+            f"{r['K']} | {r['time_s']:.3f} | {r['mean_rel_err']:.2e} | {r['max_rel_err']:.2e} | {r['ws_mean_err']:.1e}"
+        )
     print(f"fitted order: error ~ K^-{order:.2f}")
     print("exact cells: freud single precision versus float64 refinement")
     for r in prec_rows:
         print(r)
     out = HERE / "results" / "voronoi_accuracy.json"
     from hardpack.atomic import atomic_path
+
     with atomic_path(out, suffix=".json") as tmp:
-        Path(tmp).write_text(json.dumps({"machine": info, "quadrature": quad_rows, "order": order,
-                                         "precision": prec_rows}, indent=1))
+        Path(tmp).write_text(
+            json.dumps({"machine": info, "quadrature": quad_rows, "order": order, "precision": prec_rows}, indent=1)
+        )
     print(f"wrote {out}")
 
 

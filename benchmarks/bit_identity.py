@@ -59,6 +59,7 @@ def cases(tmp: Path):
         def f():
             p = hardpack.generate(progress=False, **kw)
             return p, (p.info.get("collisions"), p.info.get("reduced_pressure"))
+
         return f
 
     def ls_resume():
@@ -75,33 +76,33 @@ def cases(tmp: Path):
         def f():
             p = relax.run(scene, packing, progress=False, **kw)
             return p, (p.info.get("steps"), p.info.get("converged"))
+
         return f
 
     rolling = _scene_with("rcp-line", "[effects.rolling]\nmu_r = 0.01\n", tmp)
-    bg = _scene_with("rcp-line", '[effects.background_damping]\ntranslational = "1e3 1/s"\n'
-                     'rotational = "1e3 1/s"\n', tmp)
+    bg = _scene_with(
+        "rcp-line", '[effects.background_damping]\ntranslational = "1e3 1/s"\nrotational = "1e3 1/s"\n', tmp
+    )
     n300 = DATA / "ls_n300_s1.h5"
     return {
         "ls_n300_s1_command": ls(n=300, seed=1, growth_rate=0.02, stop_pressure=1e12),
-        "ls_n1000_poly0.1_s3_p1e8": ls(n=1000, seed=3, polydispersity=0.1, growth_rate=0.05,
-                                       stop_pressure=1e8),
-        "ls_n1000_s1_final_rate": ls(n=1000, seed=1, growth_rate=0.05, final_growth_rate=0.01,
-                                     stop_pressure=1e10),
+        "ls_n1000_poly0.1_s3_p1e8": ls(n=1000, seed=3, polydispersity=0.1, growth_rate=0.05, stop_pressure=1e8),
+        "ls_n1000_s1_final_rate": ls(n=1000, seed=1, growth_rate=0.05, final_growth_rate=0.01, stop_pressure=1e10),
         "ls_n40_s2_image_scan": ls(n=40, seed=2, growth_rate=0.05, stop_pressure=1e10),
         "ls_n400_s5_resume": ls_resume,
         "relax_rcp_mu0_n300": rx(SCENES / "rcp-line.toml", n300, mu=0.0),
         "relax_rcp_mu0.1_n300": rx(SCENES / "rcp-line.toml", n300, mu=0.1),
-        "relax_rcp_mu1e6_n1000": rx(SCENES / "rcp-line.toml", DATA / "ls_n1000_s1.h5", mu=1e6,
-                                    max_steps=4000),
+        "relax_rcp_mu1e6_n1000": rx(SCENES / "rcp-line.toml", DATA / "ls_n1000_s1.h5", mu=1e6, max_steps=4000),
         "relax_rcp_rolling_n300": rx(rolling, n300, mu=0.5, max_steps=4000),
         "relax_rcp_background_n300": rx(bg, n300, mu=0.5, max_steps=4000),
         "relax_settle_mu0.5": rx(SCENES / "settle.toml", mu=0.5, max_steps=6000),
-        "relax_rlp_mu1_random_n300": rx(SCENES / "rlp-line.toml",
-                                        None, mu=1.0, max_steps=6000),
-        "relax_rcp_mu0.3_n2000_threads1": rx(SCENES / "rcp-line.toml", DATA / "ls_n2000_s2.h5",
-                                             mu=0.3, max_steps=2000, threads=1),
-        "relax_rcp_mu0.3_n2000_threads2": rx(SCENES / "rcp-line.toml", DATA / "ls_n2000_s2.h5",
-                                             mu=0.3, max_steps=2000, threads=2),
+        "relax_rlp_mu1_random_n300": rx(SCENES / "rlp-line.toml", None, mu=1.0, max_steps=6000),
+        "relax_rcp_mu0.3_n2000_threads1": rx(
+            SCENES / "rcp-line.toml", DATA / "ls_n2000_s2.h5", mu=0.3, max_steps=2000, threads=1
+        ),
+        "relax_rcp_mu0.3_n2000_threads2": rx(
+            SCENES / "rcp-line.toml", DATA / "ls_n2000_s2.h5", mu=0.3, max_steps=2000, threads=2
+        ),
     }
 
 
@@ -125,8 +126,11 @@ def main(argv=None) -> int:
             if name == "ls_n300_s1_command":
                 # the shipped file must be what its command makes
                 ref = hardpack.read(DATA / "ls_n300_s1.h5")
-                ok = bool(np.array_equal(packing.positions, ref.positions)
-                          and np.array_equal(packing.radii, ref.radii) and np.array_equal(packing.box, ref.box))
+                ok = bool(
+                    np.array_equal(packing.positions, ref.positions)
+                    and np.array_equal(packing.radii, ref.radii)
+                    and np.array_equal(packing.box, ref.box)
+                )
                 out["data_small/ls_n300_s1.h5 reproduced"] = ok
                 print(f"{'data_small/ls_n300_s1.h5 reproduced':36s} {ok}", flush=True)
     if args.output:
@@ -137,7 +141,9 @@ def main(argv=None) -> int:
         missing = [k for k in out if k not in ref]
         for k in bad:
             print(f"DIFFERS: {k}")
-        print(f"{len(out) - len(bad) - len(missing)} identical, {len(bad)} differ, {len(missing)} not in {args.compare}")
+        print(
+            f"{len(out) - len(bad) - len(missing)} identical, {len(bad)} differ, {len(missing)} not in {args.compare}"
+        )
         return 1 if bad else 0
     return 0
 

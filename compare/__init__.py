@@ -24,9 +24,13 @@ import importlib
 from .analyze import ROW_KEYS, analyze, format_table
 
 _LAZY = {
-    "GZ": ("gz", "GZ"), "Coordination": ("coordination", "Coordination"), "Voronoi": ("voronoi", "Voronoi"),
-    "VoronoiQuadrature": ("voronoi", "VoronoiQuadrature"), "kgamma_fit": ("voronoi", "kgamma_fit"),
-    "write_report": ("report", "write_report"), "render": ("render", "render"),
+    "GZ": ("gz", "GZ"),
+    "Coordination": ("coordination", "Coordination"),
+    "Voronoi": ("voronoi", "Voronoi"),
+    "VoronoiQuadrature": ("voronoi", "VoronoiQuadrature"),
+    "kgamma_fit": ("voronoi", "kgamma_fit"),
+    "write_report": ("report", "write_report"),
+    "render": ("render", "render"),
 }
 
 __all__ = sorted(_LAZY) + ["theory", "analyze", "format_table", "ROW_KEYS"]

@@ -41,9 +41,11 @@ def check_distinct(packing, rel_tol: float = 1e-5) -> None:
     pairs = tree.query_pairs(r=eps, output_type="ndarray")
     if pairs.shape[0]:
         a, b = (int(x) for x in sorted(pairs[0]))
-        raise ValueError(f"positions: particles {a} and {b} coincide (centres closer than {eps:.3g} = "
-                         f"{rel_tol:g} × mean spacing; {pairs.shape[0]} such pair(s)); "
-                         "remove duplicate particles before analysis")
+        raise ValueError(
+            f"positions: particles {a} and {b} coincide (centres closer than {eps:.3g} = "
+            f"{rel_tol:g} × mean spacing; {pairs.shape[0]} such pair(s)); "
+            "remove duplicate particles before analysis"
+        )
 
 
 class NotComputedError(AttributeError):

@@ -61,8 +61,26 @@ def _first_above(thr, g):
 
 
 @njit(**JIT_PAR)
-def scan_cells(pos, rad, orig, cell, cstart, ncell, box, reach2, max_gap, near_gap, thr_hi, thr_lo,
-               bounds, fill, near_start, out_i, out_j, out_g):
+def scan_cells(
+    pos,
+    rad,
+    orig,
+    cell,
+    cstart,
+    ncell,
+    box,
+    reach2,
+    max_gap,
+    near_gap,
+    thr_hi,
+    thr_lo,
+    bounds,
+    fill,
+    near_start,
+    out_i,
+    out_j,
+    out_g,
+):
     """Count the gaps of all pairs into the g_z grid; count or write the near pairs.
 
     Parameters
@@ -112,7 +130,7 @@ def scan_cells(pos, rad, orig, cell, cstart, ncell, box, reach2, max_gap, near_g
     n = pos.shape[0]
     nchunk = bounds.shape[0] - 1
     k = thr_hi.shape[0]
-    nx, ny, nz = ncell[0], ncell[1], ncell[2]
+    ny, nz = ncell[1], ncell[2]
     lx, ly, lz = box[0], box[1], box[2]
     hist_hi = np.zeros((nchunk, k + 1), dtype=np.int64)
     hist_lo = np.zeros((nchunk, k + 1), dtype=np.int64)

@@ -15,7 +15,7 @@ Parallel kernels (``prange`` over cells: :func:`cell_volumes`, :func:`ray_length
 :func:`halfspace_volumes_both`, :func:`face_vectors`, :func:`plane_rows`) do per cell or
 row exactly the arithmetic of their serial counterparts (:func:`naive_cell_volumes`,
 :func:`halfspace_volumes`, the numpy expressions named in the docstrings), so the results are
-the same bits for any thread count; tests/test_compare_kernels_voronoi.py checks it.
+the same bits for any thread count; tests/compare/test_compare_kernels_voronoi.py checks it.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def cell_volumes(start, unit, offset, dirs, weights):
     directions (vectorised over ŝ_k).  Every ρ_i(ŝ_k) is the minimum of the same
     ``offset/(ŝ·r̂)`` values as in :func:`naive_cell_volumes` (the serial reference)
     and the sum over k runs in the same order, so the results are the same bits
-    (checked by tests/test_compare_kernels_voronoi.py).  Parameters and returns as there.
+    (checked by tests/compare/test_compare_kernels_voronoi.py).  Parameters and returns as there.
     """
     n = start.shape[0] - 1
     k = dirs.shape[0]
@@ -171,7 +171,7 @@ def halfspace_volumes(start, unit, offset, tol):
     n = start.shape[0] - 1
     vol = np.empty(n)
     for i in range(n):
-        vol[i] = _halfspace_cell(unit[start[i]:start[i + 1]], offset[start[i]:start[i + 1]], tol)
+        vol[i] = _halfspace_cell(unit[start[i] : start[i + 1]], offset[start[i] : start[i + 1]], tol)
     return vol
 
 
@@ -218,8 +218,13 @@ def _halfspace_cell(u, d, tol):
     skip = np.zeros(m, dtype=np.bool_)
     for p in range(m):
         for q in range(p):
-            if (not skip[q] and abs(u[p, 0] - u[q, 0]) < 1e-12 and abs(u[p, 1] - u[q, 1]) < 1e-12
-                    and abs(u[p, 2] - u[q, 2]) < 1e-12 and abs(d[p] - d[q]) < tol):
+            if (
+                not skip[q]
+                and abs(u[p, 0] - u[q, 0]) < 1e-12
+                and abs(u[p, 1] - u[q, 1]) < 1e-12
+                and abs(u[p, 2] - u[q, 2]) < 1e-12
+                and abs(d[p] - d[q]) < tol
+            ):
                 skip[p] = True
                 break
     nmax = m * (m - 1) * (m - 2) // 6
@@ -242,12 +247,21 @@ def _halfspace_cell(u, d, tol):
                 if abs(det) < 1e-12:
                     continue
                 # x = (d_p (u_q × u_r) + d_q (u_r × u_p) + d_r (u_p × u_q)) / det
-                x0 = (d[p] * (u[q, 1] * u[r, 2] - u[q, 2] * u[r, 1])
-                      + d[q] * (u[r, 1] * u[p, 2] - u[r, 2] * u[p, 1]) + d[r] * c0) / det
-                x1 = (d[p] * (u[q, 2] * u[r, 0] - u[q, 0] * u[r, 2])
-                      + d[q] * (u[r, 2] * u[p, 0] - u[r, 0] * u[p, 2]) + d[r] * c1) / det
-                x2 = (d[p] * (u[q, 0] * u[r, 1] - u[q, 1] * u[r, 0])
-                      + d[q] * (u[r, 0] * u[p, 1] - u[r, 1] * u[p, 0]) + d[r] * c2) / det
+                x0 = (
+                    d[p] * (u[q, 1] * u[r, 2] - u[q, 2] * u[r, 1])
+                    + d[q] * (u[r, 1] * u[p, 2] - u[r, 2] * u[p, 1])
+                    + d[r] * c0
+                ) / det
+                x1 = (
+                    d[p] * (u[q, 2] * u[r, 0] - u[q, 0] * u[r, 2])
+                    + d[q] * (u[r, 2] * u[p, 0] - u[r, 0] * u[p, 2])
+                    + d[r] * c1
+                ) / det
+                x2 = (
+                    d[p] * (u[q, 0] * u[r, 1] - u[q, 1] * u[r, 0])
+                    + d[q] * (u[r, 0] * u[p, 1] - u[r, 1] * u[p, 0])
+                    + d[r] * c2
+                ) / det
                 inside = True
                 for s in range(m):
                     if x0 * u[s, 0] + x1 * u[s, 1] + x2 * u[s, 2] > d[s] + tol:
@@ -313,8 +327,7 @@ def _halfspace_cell(u, d, tol):
             bx = verts[w, 0] - cx
             by = verts[w, 1] - cy
             bz = verts[w, 2] - cz
-            area2 += ((ay * bz - az * by) * u[p, 0] + (az * bx - ax * bz) * u[p, 1]
-                      + (ax * by - ay * bx) * u[p, 2])
+            area2 += (ay * bz - az * by) * u[p, 0] + (az * bx - ax * bz) * u[p, 1] + (ax * by - ay * bx) * u[p, 2]
         total += d[p] * 0.5 * abs(area2) / 3.0
     return total
 

@@ -53,9 +53,11 @@ def threads_used(threads: int):
 
 def threaded(fn):
     """Decorator: the keyword ``threads`` of ``fn`` is validated first, then ``fn`` runs under it."""
+
     @functools.wraps(fn)
     def run(*args, threads=None, **kwargs):
         n = resolve_threads(threads)
         with threads_used(n):
             return fn(*args, threads=n, **kwargs)
+
     return run

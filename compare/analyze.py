@@ -25,26 +25,79 @@ from .gz import GZ
 #: Relative radius spread std(R)/mean(R) above which a packing counts as polydisperse.
 POLY_TOL = 1e-3
 
+
 class NoContactsWarning(UserWarning):
     """A packing has no contacts at the analysis' contact tolerance: every sphere is a rattler."""
 
 
 #: Keys of the row returned by :func:`analyze`, in table order.
-ROW_KEYS = ("file", "N", "phi", "polydispersity", "Z", "Z_source", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "Z_forces", "z",
-            "n_rattlers", "ws_mean", "ws_theory", "vvor_mean", "vvor_reduced_mean", "vquad_rel_err",
-            "k_gamma", "mu", "protocol", "X_estimate", "phi_theory_z", "dr", "contact_tol", "h_z")
+ROW_KEYS = (
+    "file",
+    "N",
+    "phi",
+    "polydispersity",
+    "Z",
+    "Z_source",
+    "Z_gz0",
+    "Z_minus_Z_gz0",
+    "Z_hard",
+    "Z_forces",
+    "z",
+    "n_rattlers",
+    "ws_mean",
+    "ws_theory",
+    "vvor_mean",
+    "vvor_reduced_mean",
+    "vquad_rel_err",
+    "k_gamma",
+    "mu",
+    "protocol",
+    "X_estimate",
+    "phi_theory_z",
+    "dr",
+    "contact_tol",
+    "h_z",
+)
 #: Keys of the row that always hold a float (NaN or ±inf when undefined, never None).  In a row
 #: read back from JSON, where NaN and ±inf may have become null (a sweep index), null there means NaN.
-FLOAT_KEYS = ("phi", "polydispersity", "Z", "Z_gz0", "Z_minus_Z_gz0", "Z_hard", "z", "ws_mean", "ws_theory",
-              "vvor_mean", "vvor_reduced_mean", "vquad_rel_err", "k_gamma", "X_estimate", "phi_theory_z",
-              "dr", "contact_tol", "h_z")
+FLOAT_KEYS = (
+    "phi",
+    "polydispersity",
+    "Z",
+    "Z_gz0",
+    "Z_minus_Z_gz0",
+    "Z_hard",
+    "z",
+    "ws_mean",
+    "ws_theory",
+    "vvor_mean",
+    "vvor_reduced_mean",
+    "vquad_rel_err",
+    "k_gamma",
+    "X_estimate",
+    "phi_theory_z",
+    "dr",
+    "contact_tol",
+    "h_z",
+)
 
 
 @threaded
-def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: float = 1.2,
-            n_directions: int = 400, min_contacts: int = 4, force_tol: float = 0.0,
-            h_z: float = theory.H_Z_DEFAULT, seed: int | None = 0, progress: bool = True,
-            details: bool = False, threads: int | None = None):
+def analyze(
+    packing,
+    *,
+    dr: float = 0.04,
+    contact_tol: float = 1e-6,
+    dr_max: float = 1.2,
+    n_directions: int = 400,
+    min_contacts: int = 4,
+    force_tol: float = 0.0,
+    h_z: float = theory.H_Z_DEFAULT,
+    seed: int | None = 0,
+    progress: bool = True,
+    details: bool = False,
+    threads: int | None = None,
+):
     """Measure one packing.
 
     Parameters
@@ -112,10 +165,11 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     theory._check_h(h_z)
     check_distinct(p)
     from hardpack.neighbors import check_overlaps
-    check_overlaps(p.positions, p.radii, p.box, what=name or "packing")   # docs/file-format.md: tolerance
+
+    check_overlaps(p.positions, p.radii, p.box, what=name or "packing")  # docs/file-format.md: tolerance
     if p.contacts is not None:
         try:
-            force_contacts(p, force_tol)           # a NaN force is an error here, not a dropped contact
+            force_contacts(p, force_tol)  # a NaN force is an error here, not a dropped contact
         except ValueError as exc:
             raise ValueError(f"{name}: {exc}" if name else str(exc)) from None
     prog = Progress(f"analyze {Path(name).name or 'packing'}", enabled=progress)
@@ -123,15 +177,18 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
 
     t = time.perf_counter()
     from .gz import scan_pairs
+
     reach = max(dr_max, dr, contact_tol) + contact_tol
     gz = GZ(dr_max=dr_max, contact_tol=contact_tol)
-    grid = np.linspace(0.0, gz.dr_max, gz.n_points)          # GZ's own grid, the same call
+    grid = np.linspace(0.0, gz.dr_max, gz.n_points)  # GZ's own grid, the same call
     try:
         # one parallel pass: gaps counted into the grid, only the near pairs kept (docs/analysis.md)
         scan = scan_pairs(p.positions, p.radii, p.box, reach, max(dr, contact_tol), grid + contact_tol, grid - 1.0)
     except ValueError as exc:
-        raise ValueError(f"dr_max: {exc} (g_z up to dr_max={dr_max} needs a box wider than "
-                         f"2(1 + dr_max) contact distances; pass a smaller dr_max)") from None
+        raise ValueError(
+            f"dr_max: {exc} (g_z up to dr_max={dr_max} needs a box wider than "
+            f"2(1 + dr_max) contact distances; pass a smaller dr_max)"
+        ) from None
     gz.compute(p, counts=(scan.hi, scan.lo))
     timings["gz"] = time.perf_counter() - t
     prog.say("g_z done")
@@ -143,7 +200,7 @@ def analyze(packing, *, dr: float = 0.04, contact_tol: float = 1e-6, dr_max: flo
     notes = []
     if coord.n_rattlers == p.n:
         notes.append(_no_contacts_message(name, coord, scan.n_pairs, scan.min_gap, contact_tol, min_contacts))
-        warnings.warn(notes[-1], NoContactsWarning, stacklevel=3)   # past the @threaded wrapper
+        warnings.warn(notes[-1], NoContactsWarning, stacklevel=3)  # past the @threaded wrapper
 
     t = time.perf_counter()
     prog.say("Voronoi cells (freud) ...")
@@ -202,23 +259,32 @@ def _no_contacts_message(name, coord, n_pairs, smallest, contact_tol, min_contac
     """Why every sphere of a packing came out a rattler, and what to change."""
     where = f"{Path(name).name}: " if name else ""
     if coord.Z_source == "forces":
-        return (f"{where}every sphere is a rattler: no sphere has {min_contacts} force-carrying contacts in the "
-                "file's contact table, so Z is undefined; is the packing relaxed under a load?")
+        return (
+            f"{where}every sphere is a rattler: no sphere has {min_contacts} force-carrying contacts in the "
+            "file's contact table, so Z is undefined; is the packing relaxed under a load?"
+        )
     if n_pairs == 0:
-        return (f"{where}every sphere is a rattler and no two spheres are within the g_z range: no contact "
-                f"at the contact tolerance {contact_tol:g}, so Z is undefined")
-    tip = (f"if the stored radii are smaller than the contact radii (as in some other codes' files), rescale them, "
-           f"or count such gaps as contacts with --contact-tol {_round_up(smallest * 1.01)}"
-           if smallest > contact_tol else "lower --min-contacts or check the contact tolerance")
-    return (f"{where}every sphere is a rattler: no sphere has {min_contacts} contacts at the contact tolerance "
-            f"(relative gap <= {contact_tol:g}), so Z is undefined. The smallest relative gap between two spheres is "
-            f"{smallest:.3g}; {tip}")
+        return (
+            f"{where}every sphere is a rattler and no two spheres are within the g_z range: no contact "
+            f"at the contact tolerance {contact_tol:g}, so Z is undefined"
+        )
+    tip = (
+        f"if the stored radii are smaller than the contact radii (as in some other codes' files), rescale them, "
+        f"or count such gaps as contacts with --contact-tol {_round_up(smallest * 1.01)}"
+        if smallest > contact_tol
+        else "lower --min-contacts or check the contact tolerance"
+    )
+    return (
+        f"{where}every sphere is a rattler: no sphere has {min_contacts} contacts at the contact tolerance "
+        f"(relative gap <= {contact_tol:g}), so Z is undefined. The smallest relative gap between two spheres is "
+        f"{smallest:.3g}; {tip}"
+    )
 
 
 def _round_up(x: float) -> str:
     """``x`` rounded up to two significant digits, as text (a tolerance to suggest)."""
     e = math.floor(math.log10(x)) - 1
-    return f"{math.ceil(x / 10.0 ** e) * 10.0 ** e:.2g}"
+    return f"{math.ceil(x / 10.0**e) * 10.0**e:.2g}"
 
 
 def json_safe(obj):
@@ -242,9 +308,27 @@ def _scalar(v):
     return v
 
 
-def format_table(rows, keys=("file", "N", "phi", "Z", "Z_gz0", "z", "n_rattlers", "ws_mean", "ws_theory",
-                             "vvor_mean", "k_gamma", "mu", "protocol", "X_estimate")) -> str:
+def format_table(
+    rows,
+    keys=(
+        "file",
+        "N",
+        "phi",
+        "Z",
+        "Z_gz0",
+        "z",
+        "n_rattlers",
+        "ws_mean",
+        "ws_theory",
+        "vvor_mean",
+        "k_gamma",
+        "mu",
+        "protocol",
+        "X_estimate",
+    ),
+) -> str:
     """A fixed-width text table of :func:`analyze` rows (one line per packing)."""
+
     def fmt(v):
         if v is None:
             return "-"

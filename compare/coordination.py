@@ -72,8 +72,9 @@ def force_contacts(packing, force_tol: float = 0.0):
         If a force is NaN or infinite (naming the first such contact), or a contact is i == j.
     """
     if packing.contacts is None:
-        raise ValueError("contacts: this packing has no contact table; relax it first (coordinon relax) "
-                         "or use hard_sphere_contacts")
+        raise ValueError(
+            "contacts: this packing has no contact table; relax it first (coordinon relax) or use hard_sphere_contacts"
+        )
     c = packing.contacts
     i, j = c["i"], c["j"]
     if "fn" in c:
@@ -84,9 +85,11 @@ def force_contacts(packing, force_tol: float = 0.0):
         bad = np.flatnonzero(~np.isfinite(fmag))
         if bad.size:
             k = int(bad[0])
-            raise ValueError(f"contacts['fn']: contact {k} (particles {int(i[k])} and {int(j[k])}) has a "
-                             f"non-finite normal force {fn[k].tolist()} ({bad.size} such contact(s)); the "
-                             "relaxation blew up or the file is damaged: relax the packing again")
+            raise ValueError(
+                f"contacts['fn']: contact {k} (particles {int(i[k])} and {int(j[k])}) has a "
+                f"non-finite normal force {fn[k].tolist()} ({bad.size} such contact(s)); the "
+                "relaxation blew up or the file is damaged: relax the packing again"
+            )
     else:
         fmag = np.ones(i.shape[0])
     keep = fmag > check_positive("force_tol", force_tol, allow_zero=True)
@@ -143,8 +146,14 @@ class Coordination:
         Mechanical contacts per particle (0 for rattlers).
     """
 
-    def __init__(self, dr: float = 0.04, contact_tol: float = 1e-6, min_contacts: int = 4,
-                 force_tol: float = 0.0, use_stored_rattlers: bool = True):
+    def __init__(
+        self,
+        dr: float = 0.04,
+        contact_tol: float = 1e-6,
+        min_contacts: int = 4,
+        force_tol: float = 0.0,
+        use_stored_rattlers: bool = True,
+    ):
         self.dr = check_positive("dr", dr, allow_zero=True)
         self.contact_tol = _check_tol(contact_tol)
         if int(min_contacts) != min_contacts or min_contacts < 0:
@@ -155,10 +164,12 @@ class Coordination:
         self._Z = None
 
     def __repr__(self) -> str:
-        return (f"Coordination(dr={self.dr!r}, contact_tol={self.contact_tol!r}, min_contacts={self.min_contacts}, "
-                f"force_tol={self.force_tol!r}, use_stored_rattlers={self.use_stored_rattlers})")
+        return (
+            f"Coordination(dr={self.dr!r}, contact_tol={self.contact_tol!r}, min_contacts={self.min_contacts}, "
+            f"force_tol={self.force_tol!r}, use_stored_rattlers={self.use_stored_rattlers})"
+        )
 
-    def compute(self, packing, pairs=None) -> "Coordination":
+    def compute(self, packing, pairs=None) -> Coordination:
         """Measure one packing.
 
         Parameters

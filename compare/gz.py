@@ -46,13 +46,13 @@ def _pair_gaps(packing, max_gap):
 class PairScan(NamedTuple):
     """Result of :func:`scan_pairs` (arrays in the units of the relative gap)."""
 
-    hi: np.ndarray        #: int64 (K,): pairs with h ≤ thr_hi[k]
-    lo: np.ndarray        #: int64 (K,): pairs with h < thr_lo[k]
-    i: np.ndarray         #: int64 (M,): near pairs, i < j, sorted by (i, j)
-    j: np.ndarray         #: int64 (M,)
-    gap: np.ndarray       #: float64 (M,): their relative gaps
-    n_pairs: int          #: pairs with h ≤ max_gap
-    min_gap: float        #: smallest relative gap of all pairs (inf if none)
+    hi: np.ndarray  #: int64 (K,): pairs with h ≤ thr_hi[k]
+    lo: np.ndarray  #: int64 (K,): pairs with h < thr_lo[k]
+    i: np.ndarray  #: int64 (M,): near pairs, i < j, sorted by (i, j)
+    j: np.ndarray  #: int64 (M,)
+    gap: np.ndarray  #: float64 (M,): their relative gaps
+    n_pairs: int  #: pairs with h ≤ max_gap
+    min_gap: float  #: smallest relative gap of all pairs (inf if none)
 
 
 #: Fixed number of work chunks of the pair scan (results do not depend on the thread count).
@@ -101,8 +101,10 @@ def scan_pairs(positions, radii, box, max_gap: float, near_gap: float, thr_hi, t
     thr_hi = np.ascontiguousarray(thr_hi, dtype=np.float64)
     thr_lo = np.ascontiguousarray(thr_lo, dtype=np.float64)
     if positions.ndim != 2 or positions.shape[1] != 3 or radii.shape != (positions.shape[0],) or box.shape != (3,):
-        raise ValueError(f"scan_pairs: expected positions (N, 3), radii (N,), box (3,), got "
-                         f"{positions.shape}, {radii.shape}, {box.shape}")
+        raise ValueError(
+            f"scan_pairs: expected positions (N, 3), radii (N,), box (3,), got "
+            f"{positions.shape}, {radii.shape}, {box.shape}"
+        )
     if thr_hi.ndim != 1 or thr_hi.shape != thr_lo.shape:
         raise ValueError(f"scan_pairs: thr_hi and thr_lo must be 1-d of one length, got {thr_hi.shape}, {thr_lo.shape}")
     if np.any(np.diff(thr_hi) < 0) or np.any(np.diff(thr_lo) < 0):
@@ -116,8 +118,10 @@ def scan_pairs(positions, radii, box, max_gap: float, near_gap: float, thr_hi, t
         return PairScan(np.zeros(k, np.int64), np.zeros(k, np.int64), none, none.copy(), np.zeros(0), 0, math.inf)
     reach = max(2.0 * float(radii.max()) * (1.0 + max_gap), 0.0)
     if reach * 2.0 >= box.min():
-        raise ValueError(f"near_pairs: search radius {reach:.4g} is more than half the smallest box length "
-                         f"{box.min():.4g}; use a larger box (more particles) or a smaller max_gap")
+        raise ValueError(
+            f"near_pairs: search radius {reach:.4g} is more than half the smallest box length "
+            f"{box.min():.4g}; use a larger box (more particles) or a smaller max_gap"
+        )
     side = reach * (1.0 + 1e-9)
     cap = max(1, int(math.ceil(2.0 * n ** (1.0 / 3.0))))
     ncell = np.array([max(1, min(cap, int(L // side))) if side > 0 else cap for L in box], dtype=np.int64)
@@ -134,8 +138,9 @@ def scan_pairs(positions, radii, box, max_gap: float, near_gap: float, thr_hi, t
     reach2 = (reach * (1.0 + 1e-9)) ** 2
     args = (pos, rad, orig, cell, cstart, ncell, box, reach2, float(max_gap), float(near_gap), thr_hi, thr_lo, bounds)
     empty_i, empty_g = np.zeros(0, np.int64), np.zeros(0)
-    hist_hi, hist_lo, n_near, n_pairs, min_gap = scan_cells(*args, False, np.zeros(n + 1, np.int64),
-                                                            empty_i, empty_i, empty_g)
+    hist_hi, hist_lo, n_near, n_pairs, min_gap = scan_cells(
+        *args, False, np.zeros(n + 1, np.int64), empty_i, empty_i, empty_g
+    )
     near_start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(n_near, out=near_start[1:])
     m = int(near_start[-1])
@@ -215,7 +220,7 @@ class GZ:
     def __repr__(self) -> str:
         return f"GZ(dr_max={self.dr_max!r}, n_points={self.n_points}, contact_tol={self.contact_tol!r})"
 
-    def compute(self, packing, gaps=None, counts=None) -> "GZ":
+    def compute(self, packing, gaps=None, counts=None) -> GZ:
         """Compute g_z on the grid.
 
         Parameters
@@ -236,8 +241,9 @@ class GZ:
                 raise ValueError("GZ.compute: pass gaps or counts, not both")
             hi, lo = counts
             if np.shape(hi) != self._dr.shape or np.shape(lo) != self._dr.shape:
-                raise ValueError(f"counts: expected two arrays of shape ({self.n_points},), "
-                                 f"got {np.shape(hi)} and {np.shape(lo)}")
+                raise ValueError(
+                    f"counts: expected two arrays of shape ({self.n_points},), got {np.shape(hi)} and {np.shape(lo)}"
+                )
             self._gaps, self._packing = None, packing
             self._gz = gz_from_counts(hi, lo, packing.n, self._dr)
             return self
@@ -257,7 +263,7 @@ class GZ:
         d = np.asarray(dr, dtype=np.float64)
         if np.any(d < 0) or np.any(d > self.dr_max):
             raise ValueError(f"dr: must lie in [0, dr_max={self.dr_max}], got {dr!r}")
-        if self._gaps is None:          # computed from counts: the sorted gaps once, on demand
+        if self._gaps is None:  # computed from counts: the sorted gaps once, on demand
             self._gaps = np.sort(_pair_gaps(self._packing, self.dr_max + self.contact_tol)[2])
             self._packing = None
         out = gz_from_gaps(self._gaps, self._n, d, self.contact_tol)

@@ -52,9 +52,11 @@ class RenderError(RuntimeError):
     """Off-screen rendering could not start (missing system OpenGL/EGL/OSMesa library)."""
 
 
-_HELP = ("off-screen rendering could not start. VTK needs an EGL or OSMesa OpenGL context: install the "
-         "system library libEGL.so.1 with a Mesa EGL driver (Debian/Ubuntu: apt-get install libegl1 "
-         "libegl-mesa0) or libOSMesa.so (apt-get install libosmesa6), then retry")
+_HELP = (
+    "off-screen rendering could not start. VTK needs an EGL or OSMesa OpenGL context: install the "
+    "system library libEGL.so.1 with a Mesa EGL driver (Debian/Ubuntu: apt-get install libegl1 "
+    "libegl-mesa0) or libOSMesa.so (apt-get install libosmesa6), then retry"
+)
 
 
 def check_rendering(timeout: float = 60.0) -> None:
@@ -79,8 +81,9 @@ def check_rendering(timeout: float = 60.0) -> None:
         if window is not None:
             env[key] = window
         try:
-            res = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
-                                 timeout=timeout, env=env)
+            res = subprocess.run(
+                [sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=timeout, env=env
+            )
         except subprocess.TimeoutExpired:
             failures.append(f"{window or 'default window'}: probe timed out after {timeout:.0f} s")
             continue
@@ -126,15 +129,28 @@ def _image_format(path) -> str:
 
     suffix = Path(path).suffix.lower()
     if suffix not in IMAGE_FORMATS:
-        raise ValueError(f"output: {str(path)!r} has suffix {suffix!r}; images are written as PNG (.png) or "
-                         f"JPEG (.jpg, .jpeg), chosen by the suffix")
+        raise ValueError(
+            f"output: {str(path)!r} has suffix {suffix!r}; images are written as PNG (.png) or "
+            f"JPEG (.jpg, .jpeg), chosen by the suffix"
+        )
     return IMAGE_FORMATS[suffix]
 
 
-def render(packing, path=None, *, color: str = "Z", forces: bool = False, window_size=(800, 800),
-           sphere_resolution: int = 12, tube_scale: float = 0.25, rattler_color="lightgrey",
-           contact_tol: float = 1e-6, cmap: str = "viridis", show_scalar_bar: bool = True,
-           sphere_scale: float | None = None):
+def render(
+    packing,
+    path=None,
+    *,
+    color: str = "Z",
+    forces: bool = False,
+    window_size=(800, 800),
+    sphere_resolution: int = 12,
+    tube_scale: float = 0.25,
+    rattler_color="lightgrey",
+    contact_tol: float = 1e-6,
+    cmap: str = "viridis",
+    show_scalar_bar: bool = True,
+    sphere_scale: float | None = None,
+):
     """Render a packing off-screen and optionally write a PNG.
 
     Parameters
@@ -187,8 +203,10 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
     check_positive("sphere_scale", sphere_scale)
     p = as_packing(packing)
     if forces and (p.contacts is None or "fn" not in p.contacts):
-        raise ValueError("forces: this packing has no contact table with normal forces 'fn'; "
-                         "relax it first (coordinon relax) or drop --forces")
+        raise ValueError(
+            "forces: this packing has no contact table with normal forces 'fn'; "
+            "relax it first (coordinon relax) or drop --forces"
+        )
     check_rendering()
     import pyvista as pv
 
@@ -196,6 +214,7 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
     quad = None
     if color == "ws":
         from .voronoi import VoronoiQuadrature
+
         quad = VoronoiQuadrature(n_directions=200).compute(p)
     scal, label = _particle_scalars(p, color, coord, quad)
 
@@ -219,13 +238,25 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
             pl.add_mesh(glyphs, color=rattler_color if is_ratt else "tan", opacity=0.5 if is_ratt else 1.0)
         else:
             lo, hi = float(scal[live].min()), float(scal[live].max())
-            pl.add_mesh(glyphs, scalars="value", cmap=cmap, clim=(lo, hi if hi > lo else lo + 1.0),
-                        show_scalar_bar=show_scalar_bar, scalar_bar_args={"title": label, "vertical": True,
-                                                                   "position_x": 0.9, "position_y": 0.1,
-                                                                   "width": 0.06, "height": 0.5})
+            pl.add_mesh(
+                glyphs,
+                scalars="value",
+                cmap=cmap,
+                clim=(lo, hi if hi > lo else lo + 1.0),
+                show_scalar_bar=show_scalar_bar,
+                scalar_bar_args={
+                    "title": label,
+                    "vertical": True,
+                    "position_x": 0.9,
+                    "position_y": 0.1,
+                    "width": 0.06,
+                    "height": 0.5,
+                },
+            )
     if forces:
-        from .coordination import force_contacts
         from hardpack.box import minimum_image
+
+        from .coordination import force_contacts
 
         i, j, f = force_contacts(p)
         if i.size:
@@ -241,8 +272,9 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
             rmax = tube_scale * float(p.radii.mean())
             # VTK varies the radius linearly from r0 at fmin to r0·factor at fmax; r0 = rmax·fmin/fmax
             # and factor = fmax/fmin make it exactly proportional to |F|.
-            tubes = net.tube(radius=rmax * fmin / fmax, scalars="force", radius_factor=fmax / fmin,
-                             n_sides=8, capping=False)
+            tubes = net.tube(
+                radius=rmax * fmin / fmax, scalars="force", radius_factor=fmax / fmin, n_sides=8, capping=False
+            )
             pl.add_mesh(tubes, color="firebrick")
     pl.camera_position = "iso"
     pl.camera.zoom(1.1)
@@ -254,9 +286,10 @@ def render(packing, path=None, *, color: str = "Z", forces: bool = False, window
         pl.close()
     img = np.asarray(img)[..., :3]
     if path is not None:
-        from hardpack.atomic import atomic_path
         import matplotlib.image
 
+        from hardpack.atomic import atomic_path
+
         with atomic_path(path) as tmp:
-            matplotlib.image.imsave(tmp, img, format=image_format)   # JPEG through Pillow (matplotlib's)
+            matplotlib.image.imsave(tmp, img, format=image_format)  # JPEG through Pillow (matplotlib's)
     return img

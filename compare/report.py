@@ -68,8 +68,13 @@ def plot_phase_diagram(rows, path, h_z: float = theory.H_Z_DEFAULT):
     ax.plot([4, 4], [theory.PHI_RLP, theory.PHI_RCP], "k:", lw=1.5, label="G-line Z = 4")
     cmap = __import__("matplotlib").colormaps["coolwarm"]
     for n, X in enumerate(ISO_X):
-        ax.plot(Zs[:-1], theory.phi_iso_x(Zs[:-1], X, h_z), color=cmap(n / max(1, len(ISO_X) - 1)), lw=0.8,
-                label=f"X = {X:g}" if math.isfinite(X) else "X = ∞")
+        ax.plot(
+            Zs[:-1],
+            theory.phi_iso_x(Zs[:-1], X, h_z),
+            color=cmap(n / max(1, len(ISO_X) - 1)),
+            lw=0.8,
+            label=f"X = {X:g}" if math.isfinite(X) else "X = ∞",
+        )
     Z = np.array([r["Z"] for r in rows], float)
     phi = np.array([r["phi"] for r in rows], float)
     mu = np.array([np.nan if r.get("mu") is None else float(r["mu"]) for r in rows])
@@ -86,9 +91,19 @@ def plot_phase_diagram(rows, path, h_z: float = theory.H_Z_DEFAULT):
         for name, marker in (("rcp", "o"), ("rlp", "^"), ("", "D")):
             sel = has & ((protocol == name) if name else ~np.isin(protocol, ["rcp", "rlp"]))
             if sel.any():
-                sc = ax.scatter(Z[sel], phi[sel], c=cval[sel], vmin=vmin, vmax=vmax + (vmin == vmax),
-                                cmap="viridis", marker=marker, edgecolor="k", zorder=5, s=40,
-                                label={"rcp": "RCP-line runs", "rlp": "RLP-line runs"}.get(name, "other runs"))
+                sc = ax.scatter(
+                    Z[sel],
+                    phi[sel],
+                    c=cval[sel],
+                    vmin=vmin,
+                    vmax=vmax + (vmin == vmax),
+                    cmap="viridis",
+                    marker=marker,
+                    edgecolor="k",
+                    zorder=5,
+                    s=40,
+                    label={"rcp": "RCP-line runs", "rlp": "RLP-line runs"}.get(name, "other runs"),
+                )
         fig.colorbar(sc, ax=ax, label=f"log10 μ  (μ = 0 drawn at {np.log10(floor):g})")
     if (~has).any():
         ax.scatter(Z[~has], phi[~has], c="grey", marker="s", edgecolor="k", zorder=5, s=40, label="no μ (hard spheres)")
@@ -146,10 +161,21 @@ def plot_coordination_mu(rows, path):
         tag = {"rcp": "RCP line", "rlp": "RLP line"}.get(name, name)
         tag = f" ({tag})" if tag else ""
         ls = styles.get(name, "-")
-        for key, marker, color, what in (("z", "o", "C0", "z = g_z(0.04)"), ("Z", "s", "C1", "Z (mechanical)"),
-                                         ("Z_gz0", "^", "C2", "g_z(0)")):
-            ax.plot(x[idx], np.array([rows[k][key] for k in idx], float), marker=marker, ls=ls, color=color,
-                    label=what + tag, ms=5, mfc="white" if name == "rlp" else color)
+        for key, marker, color, what in (
+            ("z", "o", "C0", "z = g_z(0.04)"),
+            ("Z", "s", "C1", "Z (mechanical)"),
+            ("Z_gz0", "^", "C2", "g_z(0)"),
+        ):
+            ax.plot(
+                x[idx],
+                np.array([rows[k][key] for k in idx], float),
+                marker=marker,
+                ls=ls,
+                color=color,
+                label=what + tag,
+                ms=5,
+                mfc="white" if name == "rlp" else color,
+            )
     ax.axhline(6, color="grey", lw=0.8)
     ax.axhline(4, color="grey", lw=0.8)
     if known.any():
@@ -174,8 +200,9 @@ def plot_voronoi_hist(vols, path):
         fit = kgamma_fit(v)
         counts, edges, _ = ax.hist(v, bins=60, density=True, histtype="step", label=f"{label}")
         x = np.linspace(edges[0], edges[-1], 300)
-        ax.plot(x, kgamma_pdf(x, fit["k"], fit["v_mean"], fit["v_min"]), "--", lw=1,
-                label=f"k-Gamma, k = {fit['k']:.2f}")
+        ax.plot(
+            x, kgamma_pdf(x, fit["k"], fit["v_mean"], fit["v_min"]), "--", lw=1, label=f"k-Gamma, k = {fit['k']:.2f}"
+        )
     ax.set_xlabel("Voronoi volume / grain volume")
     ax.set_ylabel("probability density")
     ax.legend(fontsize=6)
@@ -246,10 +273,14 @@ def _html_page(rows, figs, snap_html, h_z: float) -> str:
             v = r.get(key)
             if key == "file":
                 v = Path(str(v)).name if v else "-"
-            cells.append(f"<td>{html.escape(f'{v:.5g}' if isinstance(v, float) else ('-' if v is None else str(v)))}</td>")
+            cells.append(
+                f"<td>{html.escape(f'{v:.5g}' if isinstance(v, float) else ('-' if v is None else str(v)))}</td>"
+            )
         body.append("<tr>" + "".join(cells) + "</tr>")
-    fig_html = "\n".join(f"<section><h2>{html.escape(t)}</h2><img src='{f}' alt='{html.escape(t)}'>"
-                         f"<p>{html.escape(c)}</p></section>" for t, f, c in figs)
+    fig_html = "\n".join(
+        f"<section><h2>{html.escape(t)}</h2><img src='{f}' alt='{html.escape(t)}'><p>{html.escape(c)}</p></section>"
+        for t, f, c in figs
+    )
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>coordinon report</title>
 <style>body{{font-family:sans-serif;max-width:1200px;margin:auto}} img{{max-width:100%}}
@@ -257,20 +288,29 @@ table{{border-collapse:collapse;font-size:12px}} td,th{{border:1px solid #ccc;pa
 .warn{{color:#a00}}</style></head><body>
 <h1>coordinon report: {len(rows)} packing(s)</h1>
 <p>Theory: Song, Wang &amp; Makse, "Theory of random packings". φ_RCP = {theory.PHI_RCP:.6f},
-φ_RLP = {theory.PHI_RLP:.6f}. Settings: Δr = {rows[0]['dr']:g}, contact tolerance = {rows[0]['contact_tol']:g}
+φ_RLP = {theory.PHI_RLP:.6f}. Settings: Δr = {rows[0]["dr"]:g}, contact tolerance = {rows[0]["contact_tol"]:g}
 (relative gap), h_z = {h_z:g}.</p>
 <h2>Table</h2><table><tr>{head}</tr>
-{''.join(body)}
+{"".join(body)}
 </table>
 {fig_html}
-<section><h2>Snapshots</h2>{''.join(snap_html) or '<p>none</p>'}</section>
+<section><h2>Snapshots</h2>{"".join(snap_html) or "<p>none</p>"}</section>
 </body></html>
 """
 
 
-def write_report(inputs, outdir, *, rows=None, snapshots: bool = True, max_snapshots: int = 4,
-                 progress: bool = True, h_z: float = theory.H_Z_DEFAULT, snapshot_size=(600, 600),
-                 **analyze_kwargs):
+def write_report(
+    inputs,
+    outdir,
+    *,
+    rows=None,
+    snapshots: bool = True,
+    max_snapshots: int = 4,
+    progress: bool = True,
+    h_z: float = theory.H_Z_DEFAULT,
+    snapshot_size=(600, 600),
+    **analyze_kwargs,
+):
     """Analyse packings and write ``outdir/index.html`` with figures.
 
     Parameters
@@ -309,8 +349,9 @@ def write_report(inputs, outdir, *, rows=None, snapshots: bool = True, max_snaps
         rows = [dict(r) for r in rows]
         if len(rows) != len(inputs):
             raise ValueError(f"rows: {len(rows)} rows for {len(inputs)} inputs; give one row per input")
-        curves, vols, packings = _figure_arrays(inputs, rows, max_snapshots if snapshots else 0, progress,
-                                                analyze_kwargs, prog)
+        curves, vols, packings = _figure_arrays(
+            inputs, rows, max_snapshots if snapshots else 0, progress, analyze_kwargs, prog
+        )
     else:
         rows, curves, vols, packings = [], [], [], []
         for k, item in enumerate(inputs):
@@ -322,33 +363,56 @@ def write_report(inputs, outdir, *, rows=None, snapshots: bool = True, max_snaps
             packings.append(det["packing"])
             prog.say(f"analysed {k + 1}/{len(inputs)}", force=True)
     figs = [
-        ("Phase diagram", plot_phase_diagram(rows, outdir / "phase_diagram.png", h_z),
-         "RCP line, RLP line and G-line bound the theory's triangle; coloured lines are iso-compactivity "
-         "lines φ(Z; X) from Eq. (partition) with g(z) = h_z^z (Eq. (g)); points are the packings."),
-        ("g_z(Δr)", plot_gz(curves, outdir / "gz.png"),
-         "Eq. (dgz); g_z(0) is the mechanical Z, g_z(0.04) the geometrical z (dotted line)."),
-        ("Coordination versus friction", plot_coordination_mu(rows, outdir / "coordination_mu.png"),
-         "Geometrical z, mechanical Z (rattlers excluded) and g_z(0) (all particles)."),
-        ("Voronoi volumes", plot_voronoi_hist(vols, outdir / "voronoi_hist.png"),
-         "Exact periodic Voronoi cells (freud/voro++) in units of the grain volume, with the k-Gamma "
-         "fit of Aste et al. (2007)."),
-        ("Mean-field volume law", plot_ws(rows, outdir / "ws.png"),
-         "Measured ⟨w^s⟩ (Eq. (vor2), average over particles and directions) versus 2√3/z (Eq. (hamil))."),
+        (
+            "Phase diagram",
+            plot_phase_diagram(rows, outdir / "phase_diagram.png", h_z),
+            "RCP line, RLP line and G-line bound the theory's triangle; coloured lines are iso-compactivity "
+            "lines φ(Z; X) from Eq. (partition) with g(z) = h_z^z (Eq. (g)); points are the packings.",
+        ),
+        (
+            "g_z(Δr)",
+            plot_gz(curves, outdir / "gz.png"),
+            "Eq. (dgz); g_z(0) is the mechanical Z, g_z(0.04) the geometrical z (dotted line).",
+        ),
+        (
+            "Coordination versus friction",
+            plot_coordination_mu(rows, outdir / "coordination_mu.png"),
+            "Geometrical z, mechanical Z (rattlers excluded) and g_z(0) (all particles).",
+        ),
+        (
+            "Voronoi volumes",
+            plot_voronoi_hist(vols, outdir / "voronoi_hist.png"),
+            "Exact periodic Voronoi cells (freud/voro++) in units of the grain volume, with the k-Gamma "
+            "fit of Aste et al. (2007).",
+        ),
+        (
+            "Mean-field volume law",
+            plot_ws(rows, outdir / "ws.png"),
+            "Measured ⟨w^s⟩ (Eq. (vor2), average over particles and directions) versus 2√3/z (Eq. (hamil)).",
+        ),
     ]
     snap_html = []
     if snapshots:
         from .render import RenderError, render
+
         for k, p in enumerate(packings[:max_snapshots]):
             name = f"snapshot_{k}.png"
             try:
-                render(p, outdir / name, color="Z", forces=p.contacts is not None and "fn" in p.contacts,
-                       window_size=snapshot_size)
+                render(
+                    p,
+                    outdir / name,
+                    color="Z",
+                    forces=p.contacts is not None and "fn" in p.contacts,
+                    window_size=snapshot_size,
+                )
             except RenderError as exc:
                 snap_html.append(f"<p class='warn'>Snapshots skipped: {html.escape(str(exc))}</p>")
                 break
-            snap_html.append(f"<figure><img src='{name}' alt='snapshot {k}'><figcaption>"
-                             f"{html.escape(_label(rows[k], k))}: spheres coloured by contacts Z_i, "
-                             "rattlers grey, force chains as tubes ∝ |F| (relaxed packings).</figcaption></figure>")
+            snap_html.append(
+                f"<figure><img src='{name}' alt='snapshot {k}'><figcaption>"
+                f"{html.escape(_label(rows[k], k))}: spheres coloured by contacts Z_i, "
+                "rattlers grey, force chains as tubes ∝ |F| (relaxed packings).</figcaption></figure>"
+            )
             prog.say(f"snapshot {k + 1}")
     doc = _html_page(rows, figs, snap_html, h_z)
     index = outdir / "index.html"

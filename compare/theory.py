@@ -98,9 +98,10 @@ def _beta(X):
 def _panels(Z, beta, lnh):
     """Nodes and weights on [Z, 6] graded towards the maximum of L(z) = −β·2√3/z + z ln h."""
     a, b = Z, Z_MAX
+
     # L'(z) = β 2√3/z² + ln h ; L''(z) = −2 β 2√3 / z³
     def dL(z):
-        return beta * TWO_SQRT3 / z ** 2 + lnh
+        return beta * TWO_SQRT3 / z**2 + lnh
 
     # maximiser of L on [a, b]
     zs = [a, b]
@@ -110,7 +111,7 @@ def _panels(Z, beta, lnh):
             zs.append(zc)
     L = lambda z: -beta * TWO_SQRT3 / z + z * lnh  # noqa: E731
     zmax = max(zs, key=L)
-    curv = abs(2.0 * beta * TWO_SQRT3 / zmax ** 3)
+    curv = abs(2.0 * beta * TWO_SQRT3 / zmax**3)
     slope = abs(dL(zmax))
     scale = min(b - a, 1.0 / max(slope, math.sqrt(curv), 1e-300))
     scale = max(scale, (b - a) * 1e-15)

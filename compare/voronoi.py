@@ -33,14 +33,14 @@ import math
 import numpy as np
 
 from ._checks import check_distinct, check_positive, need
-from ._kernels_voronoi import (cell_volumes, csr_order, face_vectors, halfspace_volumes_both, plane_rows,
-                               ray_lengths)
+from ._kernels_voronoi import cell_volumes, csr_order, face_vectors, halfspace_volumes_both, plane_rows, ray_lengths
+
 
 def _dodecahedron_ratio() -> float:
     # Regular dodecahedron with inradius 1: r_in = (a/2) sqrt((25 + 11√5)/10), V = (15 + 7√5)/4 a³.
     s5 = math.sqrt(5.0)
     a = 2.0 / math.sqrt((25.0 + 11.0 * s5) / 10.0)
-    vol = (15.0 + 7.0 * s5) / 4.0 * a ** 3
+    vol = (15.0 + 7.0 * s5) / 4.0 * a**3
     return vol / (4.0 / 3.0 * math.pi)
 
 
@@ -73,11 +73,12 @@ def fibonacci_directions(n: int, seed: int | None = None):
     n = int(n)
     k = np.arange(n, dtype=np.float64) + 0.5
     cos_t = 1.0 - 2.0 * k / n
-    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t ** 2))
+    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t**2))
     phi = k * math.pi * (3.0 - math.sqrt(5.0))
     dirs = np.column_stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t])
     if seed is not None:
         from scipy.spatial.transform import Rotation
+
         dirs = Rotation.random(random_state=np.random.default_rng(seed)).apply(dirs)
     return dirs, np.full(n, 4.0 * math.pi / n)
 
@@ -138,7 +139,7 @@ class Voronoi:
     def __repr__(self) -> str:
         return f"Voronoi(refine={self.refine}, progress={self.progress})"
 
-    def compute(self, packing) -> "Voronoi":
+    def compute(self, packing) -> Voronoi:
         """Compute the cells of ``packing`` (a :class:`hardpack.Packing`)."""
         import freud
 
@@ -155,9 +156,9 @@ class Voronoi:
         # float64 image vectors: the same periodic image as freud's, from float64 positions
         vec = face_vectors(packing.positions, packing.box, i, j, np.asarray(nl.vectors), ell)
         self._planes = None
-        self._vg = 4.0 / 3.0 * np.pi * packing.radii ** 3
+        self._vg = 4.0 / 3.0 * np.pi * packing.radii**3
         self._i, self._j, self._vec = i, j, vec
-        self._areas = np.array(nl.weights, dtype=np.float64) * ell ** 2
+        self._areas = np.array(nl.weights, dtype=np.float64) * ell**2
         self._counts = np.bincount(i, minlength=packing.n).astype(np.int64)
         if self.refine:
             # faces seen from one side only (single-precision inconsistencies): list both sides
@@ -172,14 +173,15 @@ class Voronoi:
             del row, rperm
             self._volumes = np.empty(packing.n)
             for a, b, _, _, _ in _chunks(start, 100000):
-                self._volumes[a:b] = halfspace_volumes_both(start[a:b + 1], unit, offset, rstart[a:b + 1], rrow,
-                                                            1e-9 * ell)
+                self._volumes[a:b] = halfspace_volumes_both(
+                    start[a : b + 1], unit, offset, rstart[a : b + 1], rrow, 1e-9 * ell
+                )
                 prog.say(f"float64 cells {b}/{packing.n}")
             if not np.all(np.isfinite(self._volumes)):
                 bad = int(np.flatnonzero(~np.isfinite(self._volumes))[0])
                 raise RuntimeError(f"Voronoi: the float64 rebuild of cell {bad} failed; use Voronoi(refine=False)")
         else:
-            self._volumes = np.array(vor.volumes, dtype=np.float64) * ell ** 3
+            self._volumes = np.array(vor.volumes, dtype=np.float64) * ell**3
         return self
 
     def _plane_csr(self):
@@ -206,8 +208,12 @@ def naive_halfspace_volumes(n, i, vec):
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=start[1:])
     hs_all = np.column_stack([vec[order], -0.5 * np.einsum("ij,ij->i", vec[order], vec[order])])
-    return np.array([ConvexHull(HalfspaceIntersection(hs_all[start[a]:start[a + 1]], np.zeros(3)).intersections).volume
-                     for a in range(n)])
+    return np.array(
+        [
+            ConvexHull(HalfspaceIntersection(hs_all[start[a] : start[a + 1]], np.zeros(3)).intersections).volume
+            for a in range(n)
+        ]
+    )
 
 
 def _chunks(start, size=20000):
@@ -215,7 +221,7 @@ def _chunks(start, size=20000):
     n = start.shape[0] - 1
     for a in range(0, n, size):
         b = min(n, a + size)
-        yield a, b, start[a:b + 1] - start[a], start[a], start[b]
+        yield a, b, start[a : b + 1] - start[a], start[a], start[b]
 
 
 def _csr_from_pairs(n, i, vec):
@@ -261,8 +267,14 @@ class VoronoiQuadrature:
 
     _MODES = ("voronoi", "cutoff")
 
-    def __init__(self, n_directions: int = 400, neighbors: str = "voronoi", cutoff: float = 2.0,
-                 seed: int | None = 0, progress: bool = False):
+    def __init__(
+        self,
+        n_directions: int = 400,
+        neighbors: str = "voronoi",
+        cutoff: float = 2.0,
+        seed: int | None = 0,
+        progress: bool = False,
+    ):
         if int(n_directions) != n_directions or n_directions < 1:
             raise ValueError(f"n_directions: expected an integer >= 1, got {n_directions!r}")
         if neighbors not in self._MODES:
@@ -275,8 +287,10 @@ class VoronoiQuadrature:
         self._volumes = None
 
     def __repr__(self) -> str:
-        return (f"VoronoiQuadrature(n_directions={self.n_directions}, neighbors={self.neighbors!r}, "
-                f"cutoff={self.cutoff!r}, seed={self.seed!r}, progress={self.progress})")
+        return (
+            f"VoronoiQuadrature(n_directions={self.n_directions}, neighbors={self.neighbors!r}, "
+            f"cutoff={self.cutoff!r}, seed={self.seed!r}, progress={self.progress})"
+        )
 
     def _candidates(self, packing, voronoi):
         if self.neighbors == "voronoi":
@@ -284,20 +298,23 @@ class VoronoiQuadrature:
                 voronoi = Voronoi().compute(packing)
             return voronoi.neighbor_i, voronoi.neighbor_vectors
         from scipy.spatial import cKDTree
+
         from hardpack.box import minimum_image
 
         check_distinct(packing)
         rc = self.cutoff * packing.mean_diameter
         if 2.0 * rc >= packing.box.min():
-            raise ValueError(f"cutoff: {self.cutoff} mean diameters is more than half the smallest box length; "
-                             "use neighbors='voronoi' for small boxes")
+            raise ValueError(
+                f"cutoff: {self.cutoff} mean diameters is more than half the smallest box length; "
+                "use neighbors='voronoi' for small boxes"
+            )
         pairs = cKDTree(packing.positions, boxsize=packing.box).query_pairs(rc, output_type="ndarray")
         a = pairs[:, 0].astype(np.int64)
         b = pairs[:, 1].astype(np.int64)
         v = minimum_image(packing.positions[b] - packing.positions[a], packing.box)
         return np.concatenate([a, b]), np.concatenate([v, -v])
 
-    def compute(self, packing, voronoi: Voronoi | None = None) -> "VoronoiQuadrature":
+    def compute(self, packing, voronoi: Voronoi | None = None) -> VoronoiQuadrature:
         """Evaluate Eq. (vor1) and Eq. (vor2) for every particle.
 
         Parameters
@@ -309,7 +326,7 @@ class VoronoiQuadrature:
         """
         n = packing.n
         if self.neighbors == "voronoi" and voronoi is not None:
-            start, unit, offset = voronoi._plane_csr()      # the planes the refinement used
+            start, unit, offset = voronoi._plane_csr()  # the planes the refinement used
         else:
             i, vec = self._candidates(packing, voronoi)
             start, unit, offset = _csr_from_pairs(n, i, vec)
@@ -327,26 +344,32 @@ class VoronoiQuadrature:
             rc = self.cutoff * packing.mean_diameter
             bad = np.flatnonzero(~(reach <= rc / 2.0))
             if bad.size:
-                raise ValueError(f"cutoff: the cell of particle {int(bad[0])} reaches {reach[bad[0]]:.4g} from its "
-                                 f"centre, more than half the cutoff ({self.cutoff} mean diameters = {rc:.4g}), so "
-                                 f"farther particles may cut it ({bad.size} such cells); raise cutoff or use "
-                                 "neighbors='voronoi'")
+                raise ValueError(
+                    f"cutoff: the cell of particle {int(bad[0])} reaches {reach[bad[0]]:.4g} from its "
+                    f"centre, more than half the cutoff ({self.cutoff} mean diameters = {rc:.4g}), so "
+                    f"farther particles may cut it ({bad.size} such cells); raise cutoff or use "
+                    "neighbors='voronoi'"
+                )
         rng = np.random.default_rng(self.seed)
         one = rng.normal(size=(n, 3))
         one /= np.linalg.norm(one, axis=1)[:, None]
         rho = ray_lengths(start, unit, offset, one)
         r = packing.radii
-        self._vg = 4.0 / 3.0 * np.pi * r ** 3
+        self._vg = 4.0 / 3.0 * np.pi * r**3
         self._volumes = vol
-        self._ws_single = (rho / r) ** 3 - 1.0           # Eq. (vor2): W^s/V_g − 1 with W^s = V_g (ρ/R)³
+        self._ws_single = (rho / r) ** 3 - 1.0  # Eq. (vor2): W^s/V_g − 1 with W^s = V_g (ρ/R)³
         self._ws = vol / self._vg - 1.0
         return self
 
     volumes = property(lambda self: need(self, "_volumes"), doc="W_i^vor of Eq. (vor1), (N,), length³.")
-    ws = property(lambda self: (need(self, "_volumes"), self._ws)[1],
-                  doc="Direction-averaged w^s = W_i^vor/V_g,i − 1, (N,), dimensionless.")
-    ws_single = property(lambda self: (need(self, "_volumes"), self._ws_single)[1],
-                         doc="w^s of Eq. (vor2) along one random direction per particle, (N,).")
+    ws = property(
+        lambda self: (need(self, "_volumes"), self._ws)[1],
+        doc="Direction-averaged w^s = W_i^vor/V_g,i − 1, (N,), dimensionless.",
+    )
+    ws_single = property(
+        lambda self: (need(self, "_volumes"), self._ws_single)[1],
+        doc="w^s of Eq. (vor2) along one random direction per particle, (N,).",
+    )
 
     @property
     def ws_mean(self) -> float:

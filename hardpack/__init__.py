@@ -19,13 +19,25 @@ from .neighbors import near_pairs
 from .packing import Packing
 from .rattlers import coordination, find_rattlers
 
-__all__ = ["Packing", "read", "write", "generate", "near_pairs", "find_rattlers", "coordination",
-           "FormatError", "FORMAT", "FORMAT_VERSION", "__version__"]
+__all__ = [
+    "Packing",
+    "read",
+    "write",
+    "generate",
+    "near_pairs",
+    "find_rattlers",
+    "coordination",
+    "FormatError",
+    "FORMAT",
+    "FORMAT_VERSION",
+    "__version__",
+]
 
 
 def __getattr__(name):
     # The generator pulls in numba; import it only when it is asked for.
     if name == "generate":
         from .generator import generate
+
         return generate
     raise AttributeError(f"module 'hardpack' has no attribute {name!r}")

@@ -76,7 +76,7 @@ def grid_counts(box, cell_min, max_per_axis):
     """
     nc = np.empty(3, np.int64)
     for d in range(3):
-        k = int(box[d] / cell_min)      # truncation is floor: the ratio is positive
+        k = int(box[d] / cell_min)  # truncation is floor: the ratio is positive
         nc[d] = min(max(k, 1), max_per_axis)
     return nc
 
@@ -195,8 +195,21 @@ def _free_all(p, rp, pos, radii, box, periodic, order, placed, all_images):
 
 
 @njit(**JIT)
-def rsa_kernel(radii, order, box, periodic, lo, hi, seed, max_trials, max_attempts, length_rule,
-               max_cells_per_axis, all_images, out):
+def rsa_kernel(
+    radii,
+    order,
+    box,
+    periodic,
+    lo,
+    hi,
+    seed,
+    max_trials,
+    max_attempts,
+    length_rule,
+    max_cells_per_axis,
+    all_images,
+    out,
+):
     """The kernel of :func:`rsa_place` (same parameters; ``length_rule`` is ``rule == "length"``).
 
     Writes the centres into ``out`` (N, 3) and returns the number placed.  Each trial

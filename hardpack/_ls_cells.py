@@ -183,8 +183,21 @@ def image_scan(i, c, rs, box, nimg, out_j, out_s):
                 for sz in range(-nimg[2], nimg[2] + 1):
                     if j == i and sx == 0 and sy == 0 and sz == 0:
                         continue
-                    if shells_overlap(i, j, sx * box[0], sy * box[1], sz * box[2], c[i, 0], c[i, 1],
-                                      c[i, 2], c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
+                    if shells_overlap(
+                        i,
+                        j,
+                        sx * box[0],
+                        sy * box[1],
+                        sz * box[2],
+                        c[i, 0],
+                        c[i, 1],
+                        c[i, 2],
+                        c[j, 0],
+                        c[j, 1],
+                        c[j, 2],
+                        rs[i],
+                        rs[j],
+                    ):
                         m = _emit(out_j, out_s, m, j, sx, sy, sz)
                         if m < 0:
                             return -1
@@ -264,13 +277,26 @@ def build_lists(c, rs, box, nc, clen, head, nxt, nb, nb_n, sb, mimg):
                             cb = (x * nc[1] + y) * nc[2] + z
                             same = ddx == 0 and ddy == 0 and ddz == 0
                             code = image_code(sx, sy, sz, mimg)
-                            rcode = ncode - 1 - code     # the reversed image −s
+                            rcode = ncode - 1 - code  # the reversed image −s
                             i = head[ca]
                             while i >= 0:
                                 j = nxt[i] if same else head[cb]
                                 while j >= 0:
-                                    if shells_overlap(i, j, ox, oy, oz, c[i, 0], c[i, 1], c[i, 2],
-                                                      c[j, 0], c[j, 1], c[j, 2], rs[i], rs[j]):
+                                    if shells_overlap(
+                                        i,
+                                        j,
+                                        ox,
+                                        oy,
+                                        oz,
+                                        c[i, 0],
+                                        c[i, 1],
+                                        c[i, 2],
+                                        c[j, 0],
+                                        c[j, 1],
+                                        c[j, 2],
+                                        rs[i],
+                                        rs[j],
+                                    ):
                                         ki = nb_n[i]
                                         kj = nb_n[j]
                                         if ki >= cap or kj >= cap:

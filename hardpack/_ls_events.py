@@ -119,8 +119,7 @@ def calendar_set(tkey, tid, lm, i, k, base):
         lo = (pos & _U3) << _U2
         # load the group before writing this node (its old key is masked below)
         k0, k1, k2, k3 = tkey[g], tkey[g + _U1], tkey[g + _U2], tkey[g + _U3]
-        i0, i1, i2, i3 = (np.int64(tid[g]), np.int64(tid[g + _U1]), np.int64(tid[g + _U2]),
-                          np.int64(tid[g + _U3]))
+        i0, i1, i2, i3 = (np.int64(tid[g]), np.int64(tid[g + _U1]), np.int64(tid[g + _U2]), np.int64(tid[g + _U3]))
         tkey[pos] = kw
         tid[pos] = iw
         k0 = max(k0, lm[lo])

@@ -24,8 +24,8 @@ def _images_pairs(pos, radii, box, max_gap_abs):
     shifts = np.array(np.meshgrid(*[np.arange(-kk, kk + 1) for kk in k], indexing="ij")).reshape(3, -1).T
     out = []
     for i in range(n):
-        d = pos[None, i:, :] - pos[i][None, None, :]                # (1, n-i, 3)
-        d = d + (shifts * box)[:, None, :]                            # (S, n-i, 3)
+        d = pos[None, i:, :] - pos[i][None, None, :]  # (1, n-i, 3)
+        d = d + (shifts * box)[:, None, :]  # (S, n-i, 3)
         dist = np.sqrt(np.einsum("sjk,sjk->sj", d, d))
         gap = dist - (radii[i] + radii[i:])[None, :]
         self_zero = np.all(shifts == 0, axis=1)
@@ -39,6 +39,7 @@ def _images_pairs(pos, radii, box, max_gap_abs):
 def _min_relative_gap(pos, radii, box):
     """Smallest (r − S)/S over all pairs (and images); +inf if no pair is within reach."""
     from .neighbors import near_pairs
+
     try:
         _, _, gap, _ = near_pairs(pos, radii, box, 0.0, relative=True)
         return float(gap.min()) if gap.size else math.inf
@@ -57,6 +58,7 @@ def max_overlap(positions, radii, box) -> float:
         return 0.0
     # relative gap × contact distance / mean diameter; bound with the largest contact distance
     from .neighbors import near_pairs
+
     pos = np.asarray(positions, float)
     r = np.asarray(radii, float)
     b = as_box(box)
@@ -116,8 +118,9 @@ def _make_diameters(n, radii, polydispersity, size_ratio, rng):
     return d / d.mean(), None
 
 
-def init(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0, size_ratio=None,
-         seed=0, phi_init=0.3) -> LSState:
+def init(
+    n=None, *, radii=None, positions=None, box=None, polydispersity=0.0, size_ratio=None, seed=0, phi_init=0.3
+) -> LSState:
     """Build the starting state: sizes, non-overlapping positions and Maxwell velocities at kT = 1.
 
     Parameters
@@ -162,46 +165,61 @@ def init(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0, si
             raise ValueError(f"positions: expected shape ({n}, 3), got {pos.shape}")
         if not np.all(np.isfinite(pos)):
             bad = int(np.flatnonzero(~np.all(np.isfinite(pos), axis=1))[0])
-            raise ValueError(f"positions: particle {bad} has a non-finite coordinate {pos[bad].tolist()}; "
-                             "fix or remove it")
+            raise ValueError(
+                f"positions: particle {bad} has a non-finite coordinate {pos[bad].tolist()}; fix or remove it"
+            )
         L = as_box(box)
         r_abs = np.asarray(radii, dtype=np.float64) * np.ones(n)
         if 2 * r_abs.max() >= L.min():
-            raise ValueError(f"box: the largest sphere (diameter {2 * r_abs.max():.4g}) does not fit in the "
-                             f"smallest box length {L.min():.4g} without touching its own image")
+            raise ValueError(
+                f"box: the largest sphere (diameter {2 * r_abs.max():.4g}) does not fit in the "
+                f"smallest box length {L.min():.4g} without touching its own image"
+            )
         pos = np.mod(pos, L)
         pos[pos >= L] = 0.0
         gmin = _min_relative_gap(pos, r_abs, L)
         if gmin < -OVERLAP_TOL:
-            raise ValueError(f"positions: spheres overlap (smallest gap {gmin:.3e} of a contact distance); "
-                             "give non-overlapping spheres (touching is allowed)")
+            raise ValueError(
+                f"positions: spheres overlap (smallest gap {gmin:.3e} of a contact distance); "
+                "give non-overlapping spheres (touching is allowed)"
+            )
         # internal units: mean diameter 1
         pos = pos / dscale
         L = L / dscale
-        phi0 = float(np.pi / 6 * np.sum(a ** 3) / np.prod(L))
+        phi0 = float(np.pi / 6 * np.sum(a**3) / np.prod(L))
         phi_init_used = phi0
     else:
         pi = _check_finite_positive("phi_init", phi_init)
         if pi > 0.35:
-            raise ValueError(f"phi_init: random sequential addition cannot reach {phi_init!r} reliably; "
-                             "use phi_init ≤ 0.35 (the generator compresses from there)")
+            raise ValueError(
+                f"phi_init: random sequential addition cannot reach {phi_init!r} reliably; "
+                "use phi_init ≤ 0.35 (the generator compresses from there)"
+            )
         shape = np.ones(3) if box is None else as_box(box) / as_box(box).max()
-        vol = np.pi / 6 * np.sum(a ** 3) / pi
+        vol = np.pi / 6 * np.sum(a**3) / pi
         L = shape * (vol / np.prod(shape)) ** (1.0 / 3.0)
         if a.max() >= L.min():
-            raise ValueError(f"phi_init: at {pi} the largest sphere does not fit in the box without touching "
-                             f"its own image; use more spheres, a smaller size ratio, or a lower phi_init")
+            raise ValueError(
+                f"phi_init: at {pi} the largest sphere does not fit in the box without touching "
+                f"its own image; use more spheres, a smaller size ratio, or a lower phi_init"
+            )
         from ._ls_place import rsa_place
-        pos, placed = rsa_place(0.5 * a, L, int(seed) % (2 ** 31), 200000)
+
+        pos, placed = rsa_place(0.5 * a, L, int(seed) % (2**31), 200000)
         if placed < n:
-            raise ValueError(f"phi_init: random insertion placed only {placed} of {n} spheres at φ={pi}; "
-                             "use a lower phi_init")
+            raise ValueError(
+                f"phi_init: random insertion placed only {placed} of {n} spheres at φ={pi}; use a lower phi_init"
+            )
         phi_init_used = pi
     vel = rng.standard_normal((n, 3))
     vel -= vel.mean(axis=0)
     vel *= math.sqrt(3 * n / max(np.sum(vel * vel), 1e-300))
-    params = dict(seed=int(seed), polydispersity=float(polydispersity or 0.0),
-                  size_ratio=None if size_ratio is None else float(size_ratio), phi_init=float(phi_init_used))
-    return LSState(positions=pos, velocities=vel, diameters=a, box=np.asarray(L, float), sigma=1.0,
-                   params=params, sigma_start=1.0)
-
+    params = dict(
+        seed=int(seed),
+        polydispersity=float(polydispersity or 0.0),
+        size_ratio=None if size_ratio is None else float(size_ratio),
+        phi_init=float(phi_init_used),
+    )
+    return LSState(
+        positions=pos, velocities=vel, diameters=a, box=np.asarray(L, float), sigma=1.0, params=params, sigma_start=1.0
+    )

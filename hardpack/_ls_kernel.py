@@ -123,10 +123,24 @@ def run_window(x, v, a, box, win, search):
         Σ over collisions of r_ij · J_ij (impulse J with unit masses): the
         collision virial of the window, for p = 1 + virial / (3 N kT t_final).
     """
-    pt, nl, cells, cal, scr, buf = allocate(x.shape[0], box, search.cap, search.use_cells, search.nc,
-                                            search.nimg)
-    if not start_window(x, v, a, box, win.sigma0, search.skin, search.use_cells, search.nc, search.clen,
-                        search.nimg, pt, nl, cells, cal, scr):
+    pt, nl, cells, cal, scr, buf = allocate(x.shape[0], box, search.cap, search.use_cells, search.nc, search.nimg)
+    if not start_window(
+        x,
+        v,
+        a,
+        box,
+        win.sigma0,
+        search.skin,
+        search.use_cells,
+        search.nc,
+        search.clen,
+        search.nimg,
+        pt,
+        nl,
+        cells,
+        cal,
+        scr,
+    ):
         return OVERFLOW, 0.0, 0, 0, 0, 0.0
     status, t, ncoll, nesc, nstale, virial = event_loop(win, search, box, pt, nl, cells, cal, scr, buf)
     if status != OVERFLOW:
@@ -204,8 +218,21 @@ def event_loop(win, search, box, pt, nl, cells, cal, scr, buf):
         elif e == EV_ESCAPE:
             # ---- a shell escape: a new shell around i's position
             nesc += 1
-            if not shell_escape(i, t, sigma0 + gamma * t, search.skin, pt, nl, cells, scr, box,
-                                search.use_cells, search.nc, search.clen, search.nimg):
+            if not shell_escape(
+                i,
+                t,
+                sigma0 + gamma * t,
+                search.skin,
+                pt,
+                nl,
+                cells,
+                scr,
+                box,
+                search.use_cells,
+                search.nc,
+                search.clen,
+                search.nimg,
+            ):
                 return OVERFLOW, t, ncoll, nesc, nstale, virial
         # ---- predict the next event of i (and of j after a collision), the one
         # prediction site of the kernel, and move it in the calendar

@@ -23,15 +23,15 @@ STOP_REASONS = {
     "max_time": "the wall-clock budget max_time (seconds) was used up",
     "duration": "the simulated-time budget of a run() call was used up",
     "no_free_volume": "the pressure diverged before the spheres could grow at all "
-                      "(the start had no free volume, e.g. touching FCC)",
+    "(the start had no free volume, e.g. touching FCC)",
     "self_contact": "a sphere touched its own periodic image (box too small for that sphere)",
 }
 
 FCC_PHI = math.pi / math.sqrt(18.0)
-MAX_N = (1 << 26) - 1      # packed neighbour entries: index << 5 | image code in an int32
-SKIN = 0.25                # shell radius − sphere radius, in mean diameters
-WINDOW_GROWTH = 0.01       # largest relative growth of σ in one window
-OVERLAP_TOL = 1e-10        # input overlaps below this (relative to the pair's contact distance) are round-off
+MAX_N = (1 << 26) - 1  # packed neighbour entries: index << 5 | image code in an int32
+SKIN = 0.25  # shell radius − sphere radius, in mean diameters
+WINDOW_GROWTH = 0.01  # largest relative growth of σ in one window
+OVERLAP_TOL = 1e-10  # input overlaps below this (relative to the pair's contact distance) are round-off
 #: Largest accepted growth rate γ (also for ``final_growth_rate``).  Above γ ≈ 10 a sphere moves
 #: less than 1e-3 of a diameter while σ grows by 1 %: the compression is athermal and φ_J no
 #: longer depends on γ (measured at N = 50: φ = 0.631, 0.625, 0.626 at γ = 10, 1e3, 1e10), so
@@ -68,12 +68,14 @@ def _check_growth_rate(name, value, allow_zero=True, allow_none=False):
         v = float(value)
     except (TypeError, ValueError):
         raise TypeError(f"{name}: expected a number, got {value!r}") from None
-    if not (0.0 <= v <= MAX_GROWTH_RATE) or (v == 0.0 and not allow_zero):   # NaN fails the first test
+    if not (0.0 <= v <= MAX_GROWTH_RATE) or (v == 0.0 and not allow_zero):  # NaN fails the first test
         lo = "[0" if allow_zero else "(0"
-        raise ValueError(f"{name}: {value!r} is outside the allowed range {lo}, {MAX_GROWTH_RATE:g}] (per "
-                         "reduced time unit); above ~10 the compression is athermal and the packing no longer "
-                         "depends on the rate, and far above it the event times overflow; give a rate ≤ "
-                         f"{MAX_GROWTH_RATE:g} (default {DEFAULT_GROWTH_RATE})")
+        raise ValueError(
+            f"{name}: {value!r} is outside the allowed range {lo}, {MAX_GROWTH_RATE:g}] (per "
+            "reduced time unit); above ~10 the compression is athermal and the packing no longer "
+            "depends on the rate, and far above it the event times overflow; give a rate ≤ "
+            f"{MAX_GROWTH_RATE:g} (default {DEFAULT_GROWTH_RATE})"
+        )
     return v
 
 
@@ -82,5 +84,7 @@ def _check_count(name, n):
     if n < 2:
         raise ValueError(f"{name}: need at least 2 spheres, got {n}")
     if n > MAX_N:
-        raise ValueError(f"{name}: at most {MAX_N:,d} spheres (the kernel packs a sphere index and an "
-                         f"image code into one int32 neighbour entry), got {n:,d}")
+        raise ValueError(
+            f"{name}: at most {MAX_N:,d} spheres (the kernel packs a sphere index and an "
+            f"image code into one int32 neighbour entry), got {n:,d}"
+        )

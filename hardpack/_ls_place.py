@@ -41,5 +41,13 @@ def rsa_place(radii, box, seed, max_trials):
     radii = np.asarray(radii, dtype=np.float64)
     # a stable sort, so equal radii keep their index order (as numba's mergesort did here before)
     order = np.argsort(-radii, kind="mergesort")
-    return _rsa_place(radii, box, seed=seed, order=order, max_trials=max_trials, rule="length",
-                      max_cells_per_axis=MAX_CELLS_PER_AXIS, all_images=True)
+    return _rsa_place(
+        radii,
+        box,
+        seed=seed,
+        order=order,
+        max_trials=max_trials,
+        rule="length",
+        max_cells_per_axis=MAX_CELLS_PER_AXIS,
+        all_images=True,
+    )

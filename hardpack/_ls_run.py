@@ -40,7 +40,7 @@ def _kT(v):
 
 def _grid(box, cell_min, n):
     """The kernel's cell grid for cells ≥ ``cell_min``: ``(use_cells, nc, clen, nimg)``."""
-    nc = cell_counts(box, cell_min, max(27, 8 * n))     # never more cells than ~8 per particle
+    nc = cell_counts(box, cell_min, max(27, 8 * n))  # never more cells than ~8 per particle
     clen = box / nc
     use_cells = bool(np.all(nc >= 3))
     nimg = np.ceil(cell_min / box).astype(np.int64) + 1
@@ -56,7 +56,7 @@ def _cell_order(pos, box, nc):
 
 def _capacity(state, reach):
     rho = state.n / np.prod(state.box)
-    est = rho * 4.0 / 3.0 * np.pi * reach ** 3
+    est = rho * 4.0 / 3.0 * np.pi * reach**3
     return int(min(max(1.6 * est + 24, 32), 1 << 20))
 
 
@@ -74,7 +74,7 @@ class _Signals:
         return self
 
     def _handler(self, signum, frame):
-        if self.hit is not None:      # second Ctrl-C: stop now
+        if self.hit is not None:  # second Ctrl-C: stop now
             raise KeyboardInterrupt
         self.hit = signum
 
@@ -98,8 +98,8 @@ class _Settings:
     max_time: float | None
     jam_relax_windows: int
     jam_step: float
-    wcoll: int                 # collisions per window
-    sim_time0: float           # state.time when the call began
+    wcoll: int  # collisions per window
+    sim_time0: float  # state.time when the call began
 
 
 class _Approach:
@@ -144,12 +144,12 @@ def _plan_window(state: LSState, s: _Settings, ap: _Approach) -> _Plan:
     budget_w = s.wcoll
     gw = s.gamma_final if ap.jam_mode else s.gamma
     if s.gamma > 0 and ap.jam_mode and ap.relax_left > 0:
-        relax = True                            # fixed diameters: relax and measure p
+        relax = True  # fixed diameters: relax and measure p
         g_abs = 0.0
         t_end = math.inf
         budget_w = 10 * n
     else:
-        g_abs = gw * sig0                      # dσ/dt over this window
+        g_abs = gw * sig0  # dσ/dt over this window
         t_end = math.inf if s.gamma == 0 else WINDOW_GROWTH / gw
         if s.gamma > 0 and ap.jam_mode and s.jam_relax_windows > 0:
             t_end = min(t_end, s.jam_step / (max(ap.p_relaxed, 1.0) * gw))
@@ -187,12 +187,11 @@ def _run_kernel(state: LSState, plan: _Plan, amax: float):
         x = state.positions[order]
         v = state.velocities[order]
         search = Search(SKIN, int(state.neighbour_capacity), use_cells, nc, clen, nimg)
-        status, t_fin, ncoll, nesc, nstale, virial = run_window(x, v, state.diameters[order], state.box,
-                                                                win, search)
+        status, t_fin, ncoll, nesc, nstale, virial = run_window(x, v, state.diameters[order], state.box, win, search)
         if status != OVERFLOW:
             break
         state.neighbour_capacity *= 2
-    x[order] = x.copy()                 # back to the caller's particle order
+    x[order] = x.copy()  # back to the caller's particle order
     v[order] = v.copy()
     return x, v, status, t_fin, ncoll, virial
 
@@ -216,7 +215,7 @@ def _commit_window(state: LSState, s: _Settings, plan: _Plan, x, v, t_fin, ncoll
     state.pressure_history.append([state.time, float(state.collisions), state.phi, p])
     if s.gamma > 0 and kT1 > 0:
         state.velocities *= math.sqrt(1.0 / kT1)
-    if abs(state.sigma - 1.0) > 0.01:              # keep σ ≈ 1: rescale lengths
+    if abs(state.sigma - 1.0) > 0.01:  # keep σ ≈ 1: rescale lengths
         sc = state.sigma
         state.positions = state.positions / sc
         state.box = state.box / sc
@@ -264,7 +263,8 @@ def _stalled(state: LSState, plan: _Plan, t_fin, checkpoint) -> RuntimeError:
         f"advance of time (growth rate {plan.gw:g}, φ = {state.phi:.6f}, "
         f"p = {state.reduced_pressure:.4g}); the arithmetic of the event times broke down. "
         "Please report it with the command line"
-        + (f"; the last state is in {checkpoint}." if checkpoint is not None else "."))
+        + (f"; the last state is in {checkpoint}." if checkpoint is not None else ".")
+    )
 
 
 class _Progress:
@@ -282,19 +282,38 @@ class _Progress:
         if callable(self.progress):
             self.progress(state, rate)
         else:
-            print(f"LS: {state.collisions:>13,d} collisions  {rate:10.3e} coll/s  phi={state.phi:.6f}  "
-                  f"p={state.reduced_pressure:.4e}", file=sys.stderr, flush=True)
+            print(
+                f"LS: {state.collisions:>13,d} collisions  {rate:10.3e} coll/s  phi={state.phi:.6f}  "
+                f"p={state.reduced_pressure:.4e}",
+                file=sys.stderr,
+                flush=True,
+            )
         self.last = now
         self.coll = state.collisions
 
 
-def _settings(state: LSState, growth_rate, stop_pressure, target_phi, max_collisions, max_time, duration,
-              window_collisions, final_growth_rate, final_pressure, jam_relax_windows, jam_step) -> _Settings:
+def _settings(
+    state: LSState,
+    growth_rate,
+    stop_pressure,
+    target_phi,
+    max_collisions,
+    max_time,
+    duration,
+    window_collisions,
+    final_growth_rate,
+    final_pressure,
+    jam_relax_windows,
+    jam_step,
+) -> _Settings:
     """Check the arguments of :func:`run` (naming the bad one) and collect them."""
     gamma = _check_growth_rate("growth_rate", growth_rate)
     stop_p = _check_finite_positive("stop_pressure", stop_pressure, allow_none=False)
-    gamma_final = gamma if final_growth_rate is None else _check_growth_rate("final_growth_rate",
-                                                                             final_growth_rate, allow_zero=False)
+    gamma_final = (
+        gamma
+        if final_growth_rate is None
+        else _check_growth_rate("final_growth_rate", final_growth_rate, allow_zero=False)
+    )
     _check_finite_positive("final_pressure", final_pressure, allow_none=False)
     if target_phi is not None:
         tp = _check_finite_positive("target_phi", target_phi)
@@ -303,20 +322,46 @@ def _settings(state: LSState, growth_rate, stop_pressure, target_phi, max_collis
         if gamma == 0:
             raise ValueError("target_phi: needs growth_rate > 0")
     if gamma == 0 and max_collisions is None and max_time is None and duration is None:
-        raise ValueError("growth_rate: 0 means the spheres never grow and never jam; "
-                         "give max_collisions, max_time or duration")
+        raise ValueError(
+            "growth_rate: 0 means the spheres never grow and never jam; give max_collisions, max_time or duration"
+        )
     if max_collisions is not None and (int(max_collisions) != max_collisions or max_collisions < 0):
         raise ValueError(f"max_collisions: expected a non-negative integer, got {max_collisions!r}")
     wcoll = int(window_collisions or min(max(20 * state.n, 20000), 1_000_000))
-    return _Settings(gamma=gamma, gamma_final=gamma_final, stop_p=stop_p, final_pressure=final_pressure,
-                     target_phi=target_phi, duration=duration, max_collisions=max_collisions, max_time=max_time,
-                     jam_relax_windows=jam_relax_windows, jam_step=jam_step, wcoll=wcoll, sim_time0=state.time)
+    return _Settings(
+        gamma=gamma,
+        gamma_final=gamma_final,
+        stop_p=stop_p,
+        final_pressure=final_pressure,
+        target_phi=target_phi,
+        duration=duration,
+        max_collisions=max_collisions,
+        max_time=max_time,
+        jam_relax_windows=jam_relax_windows,
+        jam_step=jam_step,
+        wcoll=wcoll,
+        sim_time0=state.time,
+    )
 
 
-def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, target_phi=None,
-        max_collisions=None, max_time=None, duration=None, checkpoint=None, checkpoint_interval=5.0,
-        progress=False, window_collisions=None, final_growth_rate=None, final_pressure=1e3,
-        jam_relax_windows=0, jam_step=0.2) -> str:
+def run(
+    state: LSState,
+    *,
+    growth_rate=DEFAULT_GROWTH_RATE,
+    stop_pressure=1e12,
+    target_phi=None,
+    max_collisions=None,
+    max_time=None,
+    duration=None,
+    checkpoint=None,
+    checkpoint_interval=5.0,
+    progress=False,
+    window_collisions=None,
+    final_growth_rate=None,
+    final_pressure=1e3,
+    jam_relax_windows=0,
+    jam_step=0.2,
+) -> str:
     """Advance ``state`` until a stop condition; return the stop reason (also ``state.stop_reason``).
 
     Parameters
@@ -375,8 +420,20 @@ def run(state: LSState, *, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, 
         If a window spends its whole event budget without a collision or any advance of time
         (the event arithmetic broke down; not seen with validated parameters).
     """
-    s = _settings(state, growth_rate, stop_pressure, target_phi, max_collisions, max_time, duration,
-                  window_collisions, final_growth_rate, final_pressure, jam_relax_windows, jam_step)
+    s = _settings(
+        state,
+        growth_rate,
+        stop_pressure,
+        target_phi,
+        max_collisions,
+        max_time,
+        duration,
+        window_collisions,
+        final_growth_rate,
+        final_pressure,
+        jam_relax_windows,
+        jam_step,
+    )
     from ._ls_kernel import EVENT_LIMIT, SELF_CONTACT
 
     t_wall0 = _time.perf_counter()

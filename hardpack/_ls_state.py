@@ -52,7 +52,7 @@ class LSState:
     params: dict = field(default_factory=dict)
     wall_time_s: float = 0.0
     stop_reason: str | None = None
-    sigma_start: float = 1.0          # σ when the run began, in current units (for "no_free_volume")
+    sigma_start: float = 1.0  # σ when the run began, in current units (for "no_free_volume")
     neighbour_capacity: int = 0
 
     @property
@@ -63,7 +63,7 @@ class LSState:
     def phi(self) -> float:
         """Volume fraction Σ (π/6) d_i³ / V."""
         d = self.diameters * self.sigma
-        return float(np.pi / 6.0 * np.sum(d ** 3) / np.prod(self.box))
+        return float(np.pi / 6.0 * np.sum(d**3) / np.prod(self.box))
 
     @property
     def reduced_pressure(self) -> float:
@@ -79,12 +79,19 @@ def save_state(state: LSState, path) -> None:
             f.attrs["format_version"] = STATE_VERSION
             for key in ("positions", "velocities", "diameters", "box"):
                 f.create_dataset(key, data=np.asarray(getattr(state, key)))
-            f.create_dataset("pressure_history",
-                             data=np.asarray(state.pressure_history, dtype=np.float64).reshape(-1, 4))
-            scalars = dict(sigma=state.sigma, time=state.time, collisions=int(state.collisions),
-                           wall_time_s=state.wall_time_s, stop_reason=state.stop_reason,
-                           sigma_start=state.sigma_start, neighbour_capacity=int(state.neighbour_capacity),
-                           params=state.params)
+            f.create_dataset(
+                "pressure_history", data=np.asarray(state.pressure_history, dtype=np.float64).reshape(-1, 4)
+            )
+            scalars = dict(
+                sigma=state.sigma,
+                time=state.time,
+                collisions=int(state.collisions),
+                wall_time_s=state.wall_time_s,
+                stop_reason=state.stop_reason,
+                sigma_start=state.sigma_start,
+                neighbour_capacity=int(state.neighbour_capacity),
+                params=state.params,
+            )
             f.attrs["json"] = json.dumps(scalars)
 
 
@@ -100,18 +107,30 @@ def load_state(path) -> LSState:
             fmt = fmt.decode()
         version = f.attrs.get("format_version")
         if fmt != STATE_FORMAT or not isinstance(version, (int, np.integer)) or int(version) != STATE_VERSION:
-            raise ValueError(f"checkpoint {path}: not an LS checkpoint of version {STATE_VERSION} "
-                             f"(format={fmt!r}, format_version={version!r}); start afresh (--force)")
+            raise ValueError(
+                f"checkpoint {path}: not an LS checkpoint of version {STATE_VERSION} "
+                f"(format={fmt!r}, format_version={version!r}); start afresh (--force)"
+            )
         try:
             s = json.loads(f.attrs["json"])
             hist = f["pressure_history"][...]
             arrays = {k: f[k][...] for k in ("positions", "velocities", "diameters", "box")}
         except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"checkpoint {path}: incomplete or damaged ({type(exc).__name__}: {exc}); "
-                             "start afresh (--force)") from None
-        return LSState(positions=arrays["positions"], velocities=arrays["velocities"],
-                       diameters=arrays["diameters"], box=arrays["box"], sigma=float(s["sigma"]),
-                       time=float(s["time"]), collisions=int(s["collisions"]),
-                       pressure_history=[list(r) for r in hist], params=dict(s["params"]),
-                       wall_time_s=float(s["wall_time_s"]), stop_reason=s["stop_reason"],
-                       sigma_start=float(s["sigma_start"]), neighbour_capacity=int(s["neighbour_capacity"]))
+            raise ValueError(
+                f"checkpoint {path}: incomplete or damaged ({type(exc).__name__}: {exc}); start afresh (--force)"
+            ) from None
+        return LSState(
+            positions=arrays["positions"],
+            velocities=arrays["velocities"],
+            diameters=arrays["diameters"],
+            box=arrays["box"],
+            sigma=float(s["sigma"]),
+            time=float(s["time"]),
+            collisions=int(s["collisions"]),
+            pressure_history=[list(r) for r in hist],
+            params=dict(s["params"]),
+            wall_time_s=float(s["wall_time_s"]),
+            stop_reason=s["stop_reason"],
+            sigma_start=float(s["sigma_start"]),
+            neighbour_capacity=int(s["neighbour_capacity"]),
+        )

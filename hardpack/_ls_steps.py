@@ -58,8 +58,11 @@ def collide(P, i, j, code, offs, t, sigma0, gamma):
     nx = dx / r
     ny = dy / r
     nz = dz / r
-    un = ((P[j, COL_V] - P[i, COL_V]) * nx + (P[j, COL_V + 1] - P[i, COL_V + 1]) * ny
-          + (P[j, COL_V + 2] - P[i, COL_V + 2]) * nz)
+    un = (
+        (P[j, COL_V] - P[i, COL_V]) * nx
+        + (P[j, COL_V + 1] - P[i, COL_V + 1]) * ny
+        + (P[j, COL_V + 2] - P[i, COL_V + 2]) * nz
+    )
     hs = 0.5 * (P[i, COL_A] + P[j, COL_A])
     g = hs * gamma
     S = hs * (sigma0 + gamma * t)
@@ -216,7 +219,7 @@ def shell_escape(i, t, sigma, skin, pt, nl, cells, scr, box, use_cells, nc, clen
         return False
     nl.nb_n[i] = m
     if wrapped:
-        pt.cnt[i] += 1     # image codes towards i changed
+        pt.cnt[i] += 1  # image codes towards i changed
     return True
 
 
@@ -254,13 +257,14 @@ def next_event(p, t, sig, gamma, pt, nl, buf):
     xp0 = P[p, COL_X] + vp0 * t
     xp1 = P[p, COL_X + 1] + vp1 * t
     xp2 = P[p, COL_X + 2] + vp2 * t
-    best = escape_time(xp0 - c[p, 0], xp1 - c[p, 1], xp2 - c[p, 2], vp0, vp1, vp2,
-                       P[p, COL_RS] - 0.5 * ap * sig, 0.5 * ap * gamma)
+    best = escape_time(
+        xp0 - c[p, 0], xp1 - c[p, 1], xp2 - c[p, 2], vp0, vp1, vp2, P[p, COL_RS] - 0.5 * ap * sig, 0.5 * ap * gamma
+    )
     kbest = -1
     m = nl.nb_n[p]
     # gather the neighbours' relative data into contiguous buffers ...
     for k in range(m):
-        e = np.uint64(np.uint32(nb[p, k]))      # unsigned: no index wrap-around
+        e = np.uint64(np.uint32(nb[p, k]))  # unsigned: no index wrap-around
         jj = e >> usb
         code = e & ucmask
         # every load before the first store (the stores may alias P for the compiler,
@@ -303,7 +307,7 @@ def next_event(p, t, sig, gamma, pt, nl, buf):
         bC[k] = C
     for k in range(m):
         tau = btau[k]
-        if bC[k] <= 0.0:   # overlapping by round-off: pair_time's own rule
+        if bC[k] <= 0.0:  # overlapping by round-off: pair_time's own rule
             hs = bhs[k]
             tau = pair_time(bdx[k], bdy[k], bdz[k], bvx[k], bvy[k], bvz[k], hs * sig, hs * gamma)
         if tau < best:

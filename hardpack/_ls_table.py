@@ -99,8 +99,9 @@ def allocate(n, box, cap, use_cells, nc, nimg):
     and ``nimg`` as in :class:`hardpack._ls_kernel.Search`.  Returns
     ``(Particles, Lists, Cells, Calendar, Scratch, Gather)``.
     """
-    pt = Particles(np.empty((n, NCOL)), np.empty((n, 3)), np.empty(n), np.zeros(n, np.int32),
-                   np.empty((n, 2), np.int32))
+    pt = Particles(
+        np.empty((n, NCOL)), np.empty((n, 3)), np.empty(n), np.zeros(n, np.int32), np.empty((n, 2), np.int32)
+    )
     # packed neighbour entries j << sb | image code: the fewest bits that hold every code
     mimg = 1 if use_cells else max(1, max(nimg[0], max(nimg[1], nimg[2])))
     bimg = 2 * mimg + 1
@@ -117,15 +118,33 @@ def allocate(n, box, cap, use_cells, nc, nimg):
                 offs[code, 1] = sy * box[1]
                 offs[code, 2] = sz * box[2]
     nl = Lists(np.empty((n, cap), np.int32), np.zeros(n, np.int32), sb, (1 << sb) - 1, ncode, mimg, offs)
-    cells = Cells(np.full(nc[0] * nc[1] * nc[2], -1, np.int32), np.full(n, -1, np.int32),
-                  np.full(n, -1, np.int32), np.full(n, -1, np.int32))
+    cells = Cells(
+        np.full(nc[0] * nc[1] * nc[2], -1, np.int32),
+        np.full(n, -1, np.int32),
+        np.full(n, -1, np.int32),
+        np.full(n, -1, np.int32),
+    )
     base, tsize = calendar_layout(n)
     cal = Calendar(np.full(tsize, math.inf), np.zeros(tsize, np.int32), lane_masks(), base)
-    scr = Scratch(np.empty(cap, np.int32), np.empty(cap, np.int32), np.empty(cap, np.bool_),
-                  np.full(n if use_cells else 0, -1, np.int32), np.empty(cap, np.int32),
-                  np.empty((cap, 3), np.int8))
-    buf = Gather(np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap),
-                 np.empty(cap), np.empty(cap), np.empty(cap))
+    scr = Scratch(
+        np.empty(cap, np.int32),
+        np.empty(cap, np.int32),
+        np.empty(cap, np.bool_),
+        np.full(n if use_cells else 0, -1, np.int32),
+        np.empty(cap, np.int32),
+        np.empty((cap, 3), np.int8),
+    )
+    buf = Gather(
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap),
+    )
     return pt, nl, cells, cal, scr, buf
 
 

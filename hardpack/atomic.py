@@ -43,15 +43,18 @@ def check_writable(path, what: str = "output") -> Path:
     if path.is_dir():
         raise IsADirectoryError(f"{what}: {str(path)!r} is a folder; give a file path (e.g. inside it)")
     if folder.exists() and not folder.is_dir():
-        raise NotADirectoryError(f"{what}: {str(path)!r} cannot be written: {str(folder)!r} is a file, "
-                                 "not a folder; choose another path")
+        raise NotADirectoryError(
+            f"{what}: {str(path)!r} cannot be written: {str(folder)!r} is a file, not a folder; choose another path"
+        )
     if not folder.is_dir():
         raise FileNotFoundError(f"{what}: folder {str(folder)!r} of {str(path)!r} does not exist; create it first")
     try:
         fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
     except OSError as exc:
-        raise PermissionError(f"{what}: cannot write {str(path)!r}: folder {str(folder)!r} is not writable "
-                              f"({exc.strerror}); choose a writable folder") from None
+        raise PermissionError(
+            f"{what}: cannot write {str(path)!r}: folder {str(folder)!r} is not writable "
+            f"({exc.strerror}); choose a writable folder"
+        ) from None
     os.close(fd)
     os.unlink(probe)
     return path
@@ -78,8 +81,9 @@ def atomic_path(path, suffix: str | None = None):
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise FileNotFoundError(f"output folder {str(folder)!r} does not exist; create it first")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=(suffix if suffix is not None else path.suffix) + ".part",
-                               dir=folder)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.", suffix=(suffix if suffix is not None else path.suffix) + ".part", dir=folder
+    )
     os.close(fd)
     # mkstemp creates the file with mode 0600; give the result the permissions an ordinary
     # open() would (0666 less the umask), so shared data and reports stay readable.

@@ -73,8 +73,10 @@ def resolve(kind: str, name_or_path) -> Path:
         if candidate.is_file():
             return candidate
     available = ", ".join(names(kind)) or "none"
-    raise FileNotFoundError(f"{name_or_path}: no such {kind} file and no built-in {kind} of that name "
-                            f"(built-in {kind}s: {available}; `coordinon scenes` lists them)")
+    raise FileNotFoundError(
+        f"{name_or_path}: no such {kind} file and no built-in {kind} of that name "
+        f"(built-in {kind}s: {available}; `coordinon scenes` lists them)"
+    )
 
 
 def summary(path) -> str:

@@ -39,7 +39,7 @@ STAGES = {"ls": "LS", "relax": "relax"}
 #: The fix a refusal suggests unless the caller gives its own.
 DEFAULT_FIX = "delete it and run without --resume to start afresh"
 
-_ZIP_MAGIC = b"PK\x03\x04"      # numpy .npz files are zip archives
+_ZIP_MAGIC = b"PK\x03\x04"  # numpy .npz files are zip archives
 _HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 
 
@@ -126,47 +126,60 @@ def read_checkpoint(path, stage: str, *, fix: str = DEFAULT_FIX) -> tuple[dict, 
     name = STAGES[_check_stage(stage)]
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} not found: there is nothing to resume; "
-                                "run without --resume to start afresh")
+        raise FileNotFoundError(
+            f"checkpoint {str(path)!r} not found: there is nothing to resume; run without --resume to start afresh"
+        )
     with open(path, "rb") as fh:
         magic = fh.read(8)
     if magic.startswith(_ZIP_MAGIC):
-        raise CheckpointError(f"{path}: a numpy .npz checkpoint, written by a coordinon older than checkpoint "
-                              f"format {CHECKPOINT_FORMAT!r} version {CHECKPOINT_VERSION}; it cannot be resumed: "
-                              f"{fix}")
+        raise CheckpointError(
+            f"{path}: a numpy .npz checkpoint, written by a coordinon older than checkpoint "
+            f"format {CHECKPOINT_FORMAT!r} version {CHECKPOINT_VERSION}; it cannot be resumed: "
+            f"{fix}"
+        )
     if magic != _HDF5_MAGIC:
-        raise CheckpointError(f"{path}: not a readable {name} checkpoint (not HDF5: truncated, empty or "
-                              f"another kind of file); {fix}")
+        raise CheckpointError(
+            f"{path}: not a readable {name} checkpoint (not HDF5: truncated, empty or another kind of file); {fix}"
+        )
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        raise CheckpointError(f"{path}: not a readable {name} checkpoint (truncated or corrupt: {exc}); "
-                              f"{fix}") from None
+        raise CheckpointError(
+            f"{path}: not a readable {name} checkpoint (truncated or corrupt: {exc}); {fix}"
+        ) from None
     with f:
         try:
             fmt, version, found = (_text(f.attrs.get(k)) for k in ("format", "format_version", "stage"))
-        except (OSError, KeyError, TypeError) as exc:     # a damaged attribute table
-            raise CheckpointError(f"{path}: not a readable {name} checkpoint (truncated or corrupt: {exc}); "
-                                  f"{fix}") from None
+        except (OSError, KeyError, TypeError) as exc:  # a damaged attribute table
+            raise CheckpointError(
+                f"{path}: not a readable {name} checkpoint (truncated or corrupt: {exc}); {fix}"
+            ) from None
         if fmt != CHECKPOINT_FORMAT:
             # e.g. a packing file given as the checkpoint: say so, and do not suggest deleting it
-            raise CheckpointError(f"{path}: not a {name} checkpoint (format {fmt!r}, expected "
-                                  f"{CHECKPOINT_FORMAT!r}); check the checkpoint path (a packing file is not "
-                                  "one), or run without --resume")
+            raise CheckpointError(
+                f"{path}: not a {name} checkpoint (format {fmt!r}, expected "
+                f"{CHECKPOINT_FORMAT!r}); check the checkpoint path (a packing file is not "
+                "one), or run without --resume"
+            )
         if not isinstance(version, (int, np.integer)) or int(version) != CHECKPOINT_VERSION:
             shown = int(version) if isinstance(version, (int, np.integer)) else repr(version)
-            raise CheckpointError(f"{path}: a checkpoint of format_version {shown}; this coordinon reads "
-                                  f"version {CHECKPOINT_VERSION} only; {fix}")
+            raise CheckpointError(
+                f"{path}: a checkpoint of format_version {shown}; this coordinon reads "
+                f"version {CHECKPOINT_VERSION} only; {fix}"
+            )
         if found != stage:
             shown = STAGES.get(found, repr(found))
-            raise CheckpointError(f"{path}: a checkpoint of the {shown} stage (stage {found!r}), not of the "
-                                  f"{name} stage; give this run's own checkpoint, or {fix}")
+            raise CheckpointError(
+                f"{path}: a checkpoint of the {shown} stage (stage {found!r}), not of the "
+                f"{name} stage; give this run's own checkpoint, or {fix}"
+            )
         try:
             header = json.loads(_text(f.attrs["json"]))
             arrays = {key: np.asarray(ds[()]) for key, ds in f["state"].items()}
         except (KeyError, TypeError, ValueError, OSError) as exc:
-            raise CheckpointError(f"{path}: not a readable {name} checkpoint (incomplete or damaged: "
-                                  f"{type(exc).__name__}: {exc}); {fix}") from None
+            raise CheckpointError(
+                f"{path}: not a readable {name} checkpoint (incomplete or damaged: {type(exc).__name__}: {exc}); {fix}"
+            ) from None
     if not isinstance(header, dict):
         raise CheckpointError(f"{path}: not a readable {name} checkpoint (its json header is not an object); {fix}")
     return arrays, header

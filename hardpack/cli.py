@@ -46,8 +46,8 @@ def _load_commands(sub):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="coordinon",
-        description="Make and measure random sphere packings (hardpack -> relax -> compare).")
+        prog="coordinon", description="Make and measure random sphere packings (hardpack -> relax -> compare)."
+    )
     parser.add_argument("--version", action="version", version=f"coordinon {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         status = int(args.func(args) or 0)
-        sys.stdout.flush()      # a closed pipe shows here, inside the handler below
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler below
         return status
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         with contextlib.suppress(OSError):
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())
-        return 141              # 128 + SIGPIPE, the status of a command a closed pipe stopped
+        return 141  # 128 + SIGPIPE, the status of a command a closed pipe stopped
     except (ValueError, TypeError, OSError) as exc:
         # OSError covers FileNotFoundError, FileExistsError, IsADirectoryError, PermissionError, ...;
         # the message names the path (its filename, if the OS error carries one)
@@ -83,8 +83,11 @@ def main(argv=None) -> int:
 def register_generate(sub) -> None:
     from .generator_cli import add_arguments, run
 
-    p = sub.add_parser("generate", help="jam hard spheres with Lubachevsky–Stillinger event-driven MD",
-                       description="Lubachevsky–Stillinger jamming of hard spheres in a periodic box.")
+    p = sub.add_parser(
+        "generate",
+        help="jam hard spheres with Lubachevsky–Stillinger event-driven MD",
+        description="Lubachevsky–Stillinger jamming of hard spheres in a periodic box.",
+    )
     add_arguments(p)
     p.set_defaults(func=run)
 
@@ -102,14 +105,27 @@ def _info_dict(packing) -> dict:
         "radius_max": float(packing.radii.max()),
         "radius_mean": float(packing.radii.mean()),
     }
-    for key in ("reduced_pressure", "stop_reason", "collisions", "wall_time_s", "seed", "max_overlap",
-                "coordinon_version", "generator"):
+    for key in (
+        "reduced_pressure",
+        "stop_reason",
+        "collisions",
+        "wall_time_s",
+        "seed",
+        "max_overlap",
+        "coordinon_version",
+        "generator",
+    ):
         if key in packing.info:
             out[key] = packing.info[key]
     if packing.contacts is not None:
         out["contacts"] = int(packing.contacts["i"].shape[0])
-        out.update({f"contacts.{k}": v for k, v in packing.contacts_attrs.items()
-                    if isinstance(v, (int, float, str, bool, np.generic))})
+        out.update(
+            {
+                f"contacts.{k}": v
+                for k, v in packing.contacts_attrs.items()
+                if isinstance(v, (int, float, str, bool, np.generic))
+            }
+        )
     try:
         i, j, gap, _ = near_pairs(packing.positions, packing.radii, packing.box, 1e-9)
         ratt = find_rattlers(packing.n, i, j, 4)
@@ -156,9 +172,8 @@ def register_info(sub) -> None:
 
 # ------------------------------------------------------------------ export
 def _cmd_export(args) -> int:
-    from .io import read, write
-
     from .atomic import check_writable
+    from .io import read, write
     from .neighbors import check_overlaps
 
     packing = read(args.input)
@@ -175,10 +190,18 @@ def _cmd_export(args) -> int:
 def register_export(sub) -> None:
     p = sub.add_parser("export", help="export a packing: LAMMPS data (.data), extended XYZ (.extxyz), .h5")
     p.add_argument("input", help="packing file")
-    p.add_argument("-o", "--output", required=True,
-                   help="output path; the suffix picks the format (.data = LAMMPS atom_style sphere, .extxyz, .h5)")
-    p.add_argument("--density", type=float, default=1.0,
-                   help="LAMMPS: mass density of every sphere (default 1.0, mass per length³)")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        help="output path; the suffix picks the format (.data = LAMMPS atom_style sphere, .extxyz, .h5)",
+    )
+    p.add_argument(
+        "--density",
+        type=float,
+        default=1.0,
+        help="LAMMPS: mass density of every sphere (default 1.0, mass per length³)",
+    )
     p.set_defaults(func=_cmd_export)
 
 
@@ -186,8 +209,11 @@ def register_export(sub) -> None:
 def _cmd_scenes(args) -> int:
     from . import builtin
 
-    for kind, title in (("scene", "scenes (coordinon relax NAME)"), ("sweep", "sweeps (coordinon sweep NAME)"),
-                        ("packing", "packings (coordinon relax SCENE --input NAME)")):
+    for kind, title in (
+        ("scene", "scenes (coordinon relax NAME)"),
+        ("sweep", "sweeps (coordinon sweep NAME)"),
+        ("packing", "packings (coordinon relax SCENE --input NAME)"),
+    ):
         print(f"built-in {title}, in {builtin.folder(kind)}:")
         for name in builtin.names(kind):
             print(f"  {name:20s} {builtin.summary(builtin.resolve(kind, name))}")
@@ -195,7 +221,10 @@ def _cmd_scenes(args) -> int:
 
 
 def register_scenes(sub) -> None:
-    p = sub.add_parser("scenes", help="list the built-in scenes, sweep files and shipped packings, one line each",
-                       description="List the scenes, sweep files and small packings that come with coordinon; "
-                                   "each can be given by name where a file is asked for.")
+    p = sub.add_parser(
+        "scenes",
+        help="list the built-in scenes, sweep files and shipped packings, one line each",
+        description="List the scenes, sweep files and small packings that come with coordinon; "
+        "each can be given by name where a file is asked for.",
+    )
     p.set_defaults(func=_cmd_scenes)

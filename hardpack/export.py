@@ -59,12 +59,16 @@ def write_lammps_data(packing: Packing, path, density: float = 1.0, atom_type: i
     d = 2.0 * packing.radii
     density = float(density)
     # float(...)!r is the shortest string that round-trips the float64 exactly.
-    body = [f"{i} {atom_type} {di!r} {density!r} {x!r} {y!r} {z!r}"
-            for i, di, (x, y, z) in zip(ids.tolist(), d.tolist(), packing.positions.tolist())]
+    body = [
+        f"{i} {atom_type} {di!r} {density!r} {x!r} {y!r} {z!r}"
+        for i, di, (x, y, z) in zip(ids.tolist(), d.tolist(), packing.positions.tolist())
+    ]
     text = "\n".join(lines + body) + "\n"
     if packing.velocities is not None:
-        vel = [f"{i} {vx!r} {vy!r} {vz!r} 0.0 0.0 0.0"
-               for i, (vx, vy, vz) in zip(ids.tolist(), packing.velocities.tolist())]
+        vel = [
+            f"{i} {vx!r} {vy!r} {vz!r} 0.0 0.0 0.0"
+            for i, (vx, vy, vz) in zip(ids.tolist(), packing.velocities.tolist())
+        ]
         text += "\nVelocities\n\n" + "\n".join(vel) + "\n"
     with atomic_path(path) as tmp:
         Path(tmp).write_text(text)
@@ -88,11 +92,15 @@ def from_ase(atoms, radius_key: str = "radius") -> Packing:
     """Build a :class:`Packing` from an orthorhombic periodic :class:`ase.Atoms`."""
     cell = np.asarray(atoms.cell[:], dtype=np.float64)
     if not np.allclose(cell, np.diag(np.diag(cell)), atol=0.0, rtol=0.0) or not all(atoms.pbc):
-        raise ValueError("from_ase: only fully periodic orthorhombic cells are supported "
-                         "(cell must be diagonal and pbc=True in all directions)")
+        raise ValueError(
+            "from_ase: only fully periodic orthorhombic cells are supported "
+            "(cell must be diagonal and pbc=True in all directions)"
+        )
     if radius_key not in atoms.arrays:
-        raise ValueError(f"from_ase: atoms have no per-atom array {radius_key!r} (the sphere radii); "
-                         f"available arrays: {sorted(atoms.arrays)}")
+        raise ValueError(
+            f"from_ase: atoms have no per-atom array {radius_key!r} (the sphere radii); "
+            f"available arrays: {sorted(atoms.arrays)}"
+        )
     info = {k: v for k, v in atoms.info.items() if isinstance(v, (int, float, str, bool))}
     vel = atoms.get_velocities() if atoms.has("momenta") else None
     return Packing(atoms.positions, atoms.arrays[radius_key], np.diag(cell), velocities=vel, info=info)

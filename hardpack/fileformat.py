@@ -86,7 +86,7 @@ def write(packing: Packing, path, compression: str | None = None) -> None:
             f.attrs["format"] = FORMAT
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["coordinon_version"] = __version__
-            f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            f.attrs["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
             box = f.create_group("box")
             box.attrs["lengths"] = packing.box
             box.attrs["periodic"] = np.ones(3, dtype=bool)
@@ -118,22 +118,30 @@ def check_format(f: h5py.File, path) -> int:
     if isinstance(fmt, bytes):
         fmt = fmt.decode()
     if fmt != FORMAT:
-        raise FormatError(f"{path}: not a coordinon packing file (root attribute format={fmt!r}, "
-                          f"expected {FORMAT!r}); convert it with hardpack.Packing and Packing.write")
+        raise FormatError(
+            f"{path}: not a coordinon packing file (root attribute format={fmt!r}, "
+            f"expected {FORMAT!r}); convert it with hardpack.Packing and Packing.write"
+        )
     raw = f.attrs.get("format_version")
     if raw is None:
-        raise FormatError(f"{path}: root attribute format_version is missing; the file is incomplete "
-                          f"(a coordinon packing has format_version={FORMAT_VERSION})")
+        raise FormatError(
+            f"{path}: root attribute format_version is missing; the file is incomplete "
+            f"(a coordinon packing has format_version={FORMAT_VERSION})"
+        )
     if isinstance(raw, np.ndarray) and raw.shape == ():
         raw = raw[()]
     if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, np.integer)):
-        raise FormatError(f"{path}: root attribute format_version={raw!r} is not an integer "
-                          f"(this coordinon reads format_version={FORMAT_VERSION}); the file is damaged or "
-                          "was not written by coordinon")
+        raise FormatError(
+            f"{path}: root attribute format_version={raw!r} is not an integer "
+            f"(this coordinon reads format_version={FORMAT_VERSION}); the file is damaged or "
+            "was not written by coordinon"
+        )
     version = int(raw)
     if version != FORMAT_VERSION:
-        raise FormatError(f"{path}: packing format_version {version} is not supported by this coordinon "
-                          f"({__version__}), which reads version {FORMAT_VERSION}; upgrade coordinon or re-export the file")
+        raise FormatError(
+            f"{path}: packing format_version {version} is not supported by this coordinon "
+            f"({__version__}), which reads version {FORMAT_VERSION}; upgrade coordinon or re-export the file"
+        )
     return version
 
 
@@ -183,20 +191,33 @@ def read(path) -> Packing:
             text = prov.attrs.get("json", "{}")
             try:
                 info = json.loads(text.decode() if isinstance(text, bytes) else text)
-            except (TypeError, ValueError) as exc:      # JSONDecodeError, UnicodeDecodeError, not a string
-                raise FormatError(f"{path}: /provenance attribute json is not valid JSON ({exc}); the provenance "
-                                  "is damaged: rewrite it (hardpack.Packing.info, then Packing.write) or "
-                                  "regenerate the file") from None
+            except (TypeError, ValueError) as exc:  # JSONDecodeError, UnicodeDecodeError, not a string
+                raise FormatError(
+                    f"{path}: /provenance attribute json is not valid JSON ({exc}); the provenance "
+                    "is damaged: rewrite it (hardpack.Packing.info, then Packing.write) or "
+                    "regenerate the file"
+                ) from None
             if not isinstance(info, dict):
-                raise FormatError(f"{path}: /provenance attribute json holds a {type(info).__name__}, expected "
-                                  "a JSON object; rewrite the provenance or regenerate the file")
+                raise FormatError(
+                    f"{path}: /provenance attribute json holds a {type(info).__name__}, expected "
+                    "a JSON object; rewrite the provenance or regenerate the file"
+                )
             for k in prov:
                 info[k] = prov[k][...]
     if positions.ndim != 2 or positions.shape[0] == 0:
-        raise FormatError(f"{path}: /particles/position holds no spheres (shape {positions.shape}); "
-                          "a packing needs N ≥ 1 spheres")
+        raise FormatError(
+            f"{path}: /particles/position holds no spheres (shape {positions.shape}); a packing needs N ≥ 1 spheres"
+        )
     try:
-        return Packing(positions, radii, box, velocities=velocities, info=info, particle_data=extra,
-                       contacts=contacts, contacts_attrs=contacts_attrs)
+        return Packing(
+            positions,
+            radii,
+            box,
+            velocities=velocities,
+            info=info,
+            particle_data=extra,
+            contacts=contacts,
+            contacts_attrs=contacts_attrs,
+        )
     except (ValueError, TypeError) as exc:
         raise type(exc)(f"{path}: {exc}") from None

@@ -61,8 +61,18 @@ from ._ls_state import LSState, load_state, save_state
 from ._version import __version__
 from .packing import Packing
 
-__all__ = ["generate", "init", "run", "to_packing", "LSState", "save_state", "load_state",
-           "STOP_REASONS", "DEFAULT_GROWTH_RATE", "max_overlap"]
+__all__ = [
+    "generate",
+    "init",
+    "run",
+    "to_packing",
+    "LSState",
+    "save_state",
+    "load_state",
+    "STOP_REASONS",
+    "DEFAULT_GROWTH_RATE",
+    "max_overlap",
+]
 
 
 def to_packing(state: LSState, extra_info=None) -> Packing:
@@ -74,10 +84,14 @@ def to_packing(state: LSState, extra_info=None) -> Packing:
     hist = np.asarray(state.pressure_history, dtype=np.float64).reshape(-1, 4)
     info = dict(generator="lubachevsky-stillinger", coordinon_version=__version__)
     info.update(state.params)
-    info.update(collisions=int(state.collisions), wall_time_s=float(state.wall_time_s),
-                reduced_pressure=float(hist[-1, 3]) if len(hist) else float("nan"),
-                stop_reason=state.stop_reason, simulated_time=float(state.time),
-                pressure_history=hist)
+    info.update(
+        collisions=int(state.collisions),
+        wall_time_s=float(state.wall_time_s),
+        reduced_pressure=float(hist[-1, 3]) if len(hist) else float("nan"),
+        stop_reason=state.stop_reason,
+        simulated_time=float(state.time),
+        pressure_history=hist,
+    )
     if extra_info:
         info.update(extra_info)
     pk = Packing(pos, radii, box, velocities=state.velocities, info=info)
@@ -85,10 +99,28 @@ def to_packing(state: LSState, extra_info=None) -> Packing:
     return pk
 
 
-def generate(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0, size_ratio=None,
-             seed=0, phi_init=0.3, growth_rate=DEFAULT_GROWTH_RATE, stop_pressure=1e12, target_phi=None,
-             max_collisions=None, max_time=None, checkpoint=None, checkpoint_interval=5.0, resume=False,
-             progress=True, final_growth_rate=None, final_pressure=1e3) -> Packing:
+def generate(
+    n=None,
+    *,
+    radii=None,
+    positions=None,
+    box=None,
+    polydispersity=0.0,
+    size_ratio=None,
+    seed=0,
+    phi_init=0.3,
+    growth_rate=DEFAULT_GROWTH_RATE,
+    stop_pressure=1e12,
+    target_phi=None,
+    max_collisions=None,
+    max_time=None,
+    checkpoint=None,
+    checkpoint_interval=5.0,
+    resume=False,
+    progress=True,
+    final_growth_rate=None,
+    final_pressure=1e3,
+) -> Packing:
     """Jam hard spheres with the Lubachevsky–Stillinger algorithm and return the :class:`Packing`.
 
     Parameters
@@ -128,15 +160,18 @@ def generate(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0
     stop_p = _check_finite_positive("stop_pressure", stop_pressure, allow_none=False)
     _check_finite_positive("final_pressure", final_pressure, allow_none=False)
     if stop_p <= 1.0:
-        raise ValueError(f"stop_pressure: the reduced pressure of any hard-sphere system exceeds 1; "
-                         f"got {stop_pressure!r}")
+        raise ValueError(
+            f"stop_pressure: the reduced pressure of any hard-sphere system exceeds 1; got {stop_pressure!r}"
+        )
     if target_phi is not None:
         tp = _check_finite_positive("target_phi", target_phi)
         mono = radii is None and not polydispersity and size_ratio is None
         if tp >= 1.0 or (mono and tp > FCC_PHI):
-            raise ValueError(f"target_phi: {target_phi!r} cannot be reached by "
-                             f"{'equal' if mono else ''} spheres (densest packing "
-                             f"{FCC_PHI:.6f} for equal spheres, always < 1); give a lower target")
+            raise ValueError(
+                f"target_phi: {target_phi!r} cannot be reached by "
+                f"{'equal' if mono else ''} spheres (densest packing "
+                f"{FCC_PHI:.6f} for equal spheres, always < 1); give a lower target"
+            )
     if max_collisions is not None:
         if isinstance(max_collisions, bool) or int(max_collisions) != max_collisions or max_collisions < 0:
             raise ValueError(f"max_collisions: expected a non-negative integer, got {max_collisions!r}")
@@ -147,15 +182,36 @@ def generate(n=None, *, radii=None, positions=None, box=None, polydispersity=0.0
             raise FileNotFoundError(f"resume: checkpoint {checkpoint!r} does not exist; run without resume")
         state = load_state(checkpoint)
     else:
-        state = init(n, radii=radii, positions=positions, box=box, polydispersity=polydispersity,
-                     size_ratio=size_ratio, seed=seed, phi_init=phi_init)
+        state = init(
+            n,
+            radii=radii,
+            positions=positions,
+            box=box,
+            polydispersity=polydispersity,
+            size_ratio=size_ratio,
+            seed=seed,
+            phi_init=phi_init,
+        )
         if target_phi is not None and target_phi <= state.phi:
             raise ValueError(f"target_phi: {target_phi} is not above the starting φ={state.phi:.6f}")
-    state.params.update(growth_rate=float(gamma), stop_pressure=float(stop_p),
-                        target_phi=None if target_phi is None else float(target_phi),
-                        final_growth_rate=float(gamma if final_growth_rate is None else final_growth_rate),
-                        final_pressure=float(final_pressure))
-    run(state, growth_rate=gamma, stop_pressure=stop_p, target_phi=target_phi, max_collisions=max_collisions,
-        max_time=max_time, checkpoint=checkpoint, checkpoint_interval=checkpoint_interval, progress=progress,
-        final_growth_rate=final_growth_rate, final_pressure=final_pressure)
+    state.params.update(
+        growth_rate=float(gamma),
+        stop_pressure=float(stop_p),
+        target_phi=None if target_phi is None else float(target_phi),
+        final_growth_rate=float(gamma if final_growth_rate is None else final_growth_rate),
+        final_pressure=float(final_pressure),
+    )
+    run(
+        state,
+        growth_rate=gamma,
+        stop_pressure=stop_p,
+        target_phi=target_phi,
+        max_collisions=max_collisions,
+        max_time=max_time,
+        checkpoint=checkpoint,
+        checkpoint_interval=checkpoint_interval,
+        progress=progress,
+        final_growth_rate=final_growth_rate,
+        final_pressure=final_pressure,
+    )
     return to_packing(state)

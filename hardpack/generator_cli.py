@@ -42,39 +42,61 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     g = p.add_argument_group("spheres")
     g.add_argument("--n", type=int, help="number of spheres (≥ 2)")
-    g.add_argument("--polydispersity", type=float, default=None,
-                   help="std/mean of log-normal diameters (default 0: monodisperse)")
-    g.add_argument("--size-ratio", type=float, default=None,
-                   help="binary 50:50 mixture with diameter ratio 1:SIZE_RATIO")
-    g.add_argument("--radii-file", default=None,
-                   help="text file with one radius per line (only the ratios matter)")
+    g.add_argument(
+        "--polydispersity", type=float, default=None, help="std/mean of log-normal diameters (default 0: monodisperse)"
+    )
+    g.add_argument(
+        "--size-ratio", type=float, default=None, help="binary 50:50 mixture with diameter ratio 1:SIZE_RATIO"
+    )
+    g.add_argument("--radii-file", default=None, help="text file with one radius per line (only the ratios matter)")
     g.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
-    g.add_argument("--phi-init", type=float, default=None,
-                   help="starting volume fraction of the random insertion (default 0.3, at most 0.35)")
+    g.add_argument(
+        "--phi-init",
+        type=float,
+        default=None,
+        help="starting volume fraction of the random insertion (default 0.3, at most 0.35)",
+    )
     r = p.add_argument_group("compression and stopping")
-    r.add_argument("--growth-rate", type=float, default=None,
-                   help=f"γ = d ln(diameter)/dt in units of sqrt(kT/m)/diameter, 0 … {MAX_GROWTH_RATE:g} "
-                        f"(default {DEFAULT_GROWTH_RATE})")
-    r.add_argument("--final-growth-rate", type=float, default=None,
-                   help="growth rate once p > --final-pressure (default: --growth-rate); "
-                        "10x slower gives near-isostatic contacts")
-    r.add_argument("--final-pressure", type=float, default=None,
-                   help="reduced pressure where the final approach starts (default 1e3)")
-    r.add_argument("--stop-pressure", type=float, default=None,
-                   help="stop when the reduced pressure PV/(NkT) reaches this (default 1e12)")
+    r.add_argument(
+        "--growth-rate",
+        type=float,
+        default=None,
+        help=f"γ = d ln(diameter)/dt in units of sqrt(kT/m)/diameter, 0 … {MAX_GROWTH_RATE:g} "
+        f"(default {DEFAULT_GROWTH_RATE})",
+    )
+    r.add_argument(
+        "--final-growth-rate",
+        type=float,
+        default=None,
+        help="growth rate once p > --final-pressure (default: --growth-rate); 10x slower gives near-isostatic contacts",
+    )
+    r.add_argument(
+        "--final-pressure",
+        type=float,
+        default=None,
+        help="reduced pressure where the final approach starts (default 1e3)",
+    )
+    r.add_argument(
+        "--stop-pressure",
+        type=float,
+        default=None,
+        help="stop when the reduced pressure PV/(NkT) reaches this (default 1e12)",
+    )
     r.add_argument("--target-phi", type=float, default=None, help="stop at this volume fraction")
     r.add_argument("--max-collisions", type=int, default=None, help="collision budget")
     r.add_argument("--max-time", type=float, default=None, help="wall-clock budget, seconds")
     o = p.add_argument_group("output")
     o.add_argument("-o", "--output", required=True, help="output packing (.h5)")
     o.add_argument("--checkpoint", default=None, help="checkpoint path (default: <output>.ckpt.h5)")
-    o.add_argument("--checkpoint-interval", type=float, default=5.0,
-                   help="seconds between checkpoints (default 5)")
-    o.add_argument("--resume", action="store_true",
-                   help="continue from the checkpoint (start and run arguments are taken from it; "
-                        "given ones must agree)")
-    o.add_argument("--force", action="store_true",
-                   help="start afresh even if the checkpoint exists (it is overwritten)")
+    o.add_argument("--checkpoint-interval", type=float, default=5.0, help="seconds between checkpoints (default 5)")
+    o.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue from the checkpoint (start and run arguments are taken from it; given ones must agree)",
+    )
+    o.add_argument(
+        "--force", action="store_true", help="start afresh even if the checkpoint exists (it is overwritten)"
+    )
     o.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
@@ -125,8 +147,14 @@ def _run_arguments(args, ckpt: Path, radii) -> dict:
     """
     from .generator import DEFAULT_GROWTH_RATE
 
-    defaults = dict(seed=0, polydispersity=0.0, phi_init=0.3, growth_rate=DEFAULT_GROWTH_RATE,
-                    final_pressure=1e3, stop_pressure=1e12)
+    defaults = dict(
+        seed=0,
+        polydispersity=0.0,
+        phi_init=0.3,
+        growth_rate=DEFAULT_GROWTH_RATE,
+        final_pressure=1e3,
+        stop_pressure=1e12,
+    )
     values = {}
     for dest, _, _ in _RUN_ARGUMENTS:
         given = getattr(args, dest)
@@ -138,12 +166,14 @@ def _run_arguments(args, ckpt: Path, radii) -> dict:
     state = load_state(ckpt)
     recorded = dict(state.params)
     recorded_n = state.n
-    hint = ("a resumed run continues the interrupted one unchanged: drop the option (the checkpoint's value "
-            "is used), or start afresh with --force (overwrites the checkpoint)")
+    hint = (
+        "a resumed run continues the interrupted one unchanged: drop the option (the checkpoint's value "
+        "is used), or start afresh with --force (overwrites the checkpoint)"
+    )
     for dest, flag, key in _RUN_ARGUMENTS:
         have = recorded_n if key is None else recorded.get(key, _MISSING)
         if have is _MISSING:
-            continue                 # an older checkpoint without this entry: the given value or default holds
+            continue  # an older checkpoint without this entry: the given value or default holds
         given = getattr(args, dest)
         if given is None:
             values[dest] = have
@@ -153,17 +183,30 @@ def _run_arguments(args, ckpt: Path, radii) -> dict:
     if radii is not None:
         rel = radii / radii.mean()
         if rel.shape != state.diameters.shape or not all(map(_same, rel, state.diameters)):
-            raise ValueError(f"--radii-file: {args.radii_file} does not hold the radii of the checkpoint {ckpt} "
-                             f"({recorded_n} spheres); {hint}")
+            raise ValueError(
+                f"--radii-file: {args.radii_file} does not hold the radii of the checkpoint {ckpt} "
+                f"({recorded_n} spheres); {hint}"
+            )
     return values
 
 
 #: Parameters of :func:`hardpack.generator.generate` whose errors are reported under their flag.
-_FLAGS = {"n": "--n", "radii": "--radii-file", "seed": "--seed", "polydispersity": "--polydispersity",
-          "size_ratio": "--size-ratio", "phi_init": "--phi-init", "growth_rate": "--growth-rate",
-          "final_growth_rate": "--final-growth-rate", "final_pressure": "--final-pressure",
-          "stop_pressure": "--stop-pressure", "target_phi": "--target-phi", "max_collisions": "--max-collisions",
-          "max_time": "--max-time", "checkpoint_interval": "--checkpoint-interval"}
+_FLAGS = {
+    "n": "--n",
+    "radii": "--radii-file",
+    "seed": "--seed",
+    "polydispersity": "--polydispersity",
+    "size_ratio": "--size-ratio",
+    "phi_init": "--phi-init",
+    "growth_rate": "--growth-rate",
+    "final_growth_rate": "--final-growth-rate",
+    "final_pressure": "--final-pressure",
+    "stop_pressure": "--stop-pressure",
+    "target_phi": "--target-phi",
+    "max_collisions": "--max-collisions",
+    "max_time": "--max-time",
+    "checkpoint_interval": "--checkpoint-interval",
+}
 
 
 def _as_option_error(exc):
@@ -181,8 +224,10 @@ def run(args) -> int:
 
     out = Path(args.output)
     if out.suffix.lower() not in (".h5", ".hdf5"):
-        raise ValueError(f"--output: {out} must end in .h5 (the coordinon packing format); "
-                         "export other formats afterwards with `coordinon export`")
+        raise ValueError(
+            f"--output: {out} must end in .h5 (the coordinon packing format); "
+            "export other formats afterwards with `coordinon export`"
+        )
     ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt.h5")
     # every output path is checked before any work: a run must not end in an unwritable path
     check_writable(out, "--output")
@@ -194,26 +239,43 @@ def run(args) -> int:
     if args.resume and not ckpt.exists():
         raise FileNotFoundError(f"--resume: checkpoint {ckpt} does not exist; run without --resume")
     if not args.resume and ckpt.exists() and not args.force:
-        raise FileExistsError(f"--checkpoint: {ckpt} exists (left by an interrupted run); continue that run with "
-                              "--resume, or start afresh with --force (overwrites it) or after deleting it")
+        raise FileExistsError(
+            f"--checkpoint: {ckpt} exists (left by an interrupted run); continue that run with "
+            "--resume, or start afresh with --force (overwrites it) or after deleting it"
+        )
     radii = _read_radii(args.radii_file) if args.radii_file else None
     v = _run_arguments(args, ckpt, radii)
     # with --force an old checkpoint stays until this run writes its first one
     old_ckpt = ckpt.stat().st_mtime_ns if ckpt.exists() else None
     try:
-        packing = generate(v["n"], radii=radii, polydispersity=v["polydispersity"], size_ratio=v["size_ratio"],
-                           seed=v["seed"], phi_init=v["phi_init"], growth_rate=v["growth_rate"],
-                           stop_pressure=v["stop_pressure"], target_phi=v["target_phi"],
-                           max_collisions=args.max_collisions, max_time=args.max_time,
-                           checkpoint=str(ckpt), checkpoint_interval=args.checkpoint_interval,
-                           resume=args.resume, progress=not args.quiet,
-                           final_growth_rate=v["final_growth_rate"], final_pressure=v["final_pressure"])
+        packing = generate(
+            v["n"],
+            radii=radii,
+            polydispersity=v["polydispersity"],
+            size_ratio=v["size_ratio"],
+            seed=v["seed"],
+            phi_init=v["phi_init"],
+            growth_rate=v["growth_rate"],
+            stop_pressure=v["stop_pressure"],
+            target_phi=v["target_phi"],
+            max_collisions=args.max_collisions,
+            max_time=args.max_time,
+            checkpoint=str(ckpt),
+            checkpoint_interval=args.checkpoint_interval,
+            resume=args.resume,
+            progress=not args.quiet,
+            final_growth_rate=v["final_growth_rate"],
+            final_pressure=v["final_pressure"],
+        )
     except (ValueError, TypeError) as exc:
         raise _as_option_error(exc) from None
     except KeyboardInterrupt:
         written = ckpt.exists() and (args.resume or ckpt.stat().st_mtime_ns != old_ckpt)
-        where = (f"checkpoint in {ckpt} (continue with --resume)" if written
-                 else "no checkpoint was written yet (interrupted before the first window)")
+        where = (
+            f"checkpoint in {ckpt} (continue with --resume)"
+            if written
+            else "no checkpoint was written yet (interrupted before the first window)"
+        )
         print(f"coordinon generate: interrupted; {where}", file=sys.stderr)
         return 130
     packing.write(out)
@@ -221,8 +283,11 @@ def run(args) -> int:
         os.unlink(ckpt)
     info = packing.info
     reason = info["stop_reason"]
-    print(f"coordinon generate: stopped: {reason} ({STOP_REASONS.get(reason, '')}); N={packing.n} "
-          f"phi={packing.packing_fraction:.6f} p={info['reduced_pressure']:.4e} "
-          f"collisions={info['collisions']} wall={info['wall_time_s']:.1f}s max_overlap={info['max_overlap']:.2e} "
-          f"-> {out}", file=sys.stderr)
+    print(
+        f"coordinon generate: stopped: {reason} ({STOP_REASONS.get(reason, '')}); N={packing.n} "
+        f"phi={packing.packing_fraction:.6f} p={info['reduced_pressure']:.4e} "
+        f"collisions={info['collisions']} wall={info['wall_time_s']:.1f}s max_overlap={info['max_overlap']:.2e} "
+        f"-> {out}",
+        file=sys.stderr,
+    )
     return 0

@@ -47,8 +47,17 @@ RULES = ("fraction", "length")
 #: no limit on the cells per axis or on trials (for :func:`grid_counts`, :func:`rsa_place`)
 NO_CAP = 1 << 62
 #: the numba primitives, defined in :mod:`hardpack._geometry_kernels` and importable from here
-KERNELS = ("wrap_floor", "wrap_coord", "wrap_into", "wrap_into_par", "grid_counts", "cell_of",
-           "cell_of_length", "cell_list", "rsa_kernel")
+KERNELS = (
+    "wrap_floor",
+    "wrap_coord",
+    "wrap_into",
+    "wrap_into_par",
+    "grid_counts",
+    "cell_of",
+    "cell_of_length",
+    "cell_list",
+    "rsa_kernel",
+)
 
 
 # ====================================================================== numpy side
@@ -166,9 +175,21 @@ def spatial_order(positions, box, nc, rule: str = "fraction") -> np.ndarray:
     return np.argsort(key, kind="stable").astype(np.int64)
 
 
-def rsa_place(radii, box, *, seed: int, periodic=(True, True, True), lo=None, hi=None, order=None,
-              max_trials: int = NO_CAP, max_attempts: int = NO_CAP, rule: str = "fraction",
-              max_cells_per_axis: int = NO_CAP, all_images: bool = False):
+def rsa_place(
+    radii,
+    box,
+    *,
+    seed: int,
+    periodic=(True, True, True),
+    lo=None,
+    hi=None,
+    order=None,
+    max_trials: int = NO_CAP,
+    max_attempts: int = NO_CAP,
+    rule: str = "fraction",
+    max_cells_per_axis: int = NO_CAP,
+    all_images: bool = False,
+):
     """Random sequential addition of non-overlapping spheres, periodic or between walls.
 
     Spheres are placed one by one, in ``order``, at uniformly random centres; a trial
@@ -222,9 +243,21 @@ def rsa_place(radii, box, *, seed: int, periodic=(True, True, True), lo=None, hi
     from ._geometry_kernels import rsa_kernel
 
     out = np.zeros((n, 3))
-    placed = rsa_kernel(r, order, L, np.asarray(periodic, dtype=np.bool_), lo, hi, int(seed),
-                        int(max_trials), int(max_attempts), rule == "length", int(max_cells_per_axis),
-                        bool(all_images), out)
+    placed = rsa_kernel(
+        r,
+        order,
+        L,
+        np.asarray(periodic, dtype=np.bool_),
+        lo,
+        hi,
+        int(seed),
+        int(max_trials),
+        int(max_attempts),
+        rule == "length",
+        int(max_cells_per_axis),
+        bool(all_images),
+        out,
+    )
     return out, int(placed)
 
 

@@ -19,10 +19,13 @@ from pathlib import Path
 from . import export, fileformat
 from .packing import Packing
 
-_READERS = {".h5": fileformat.read, ".hdf5": fileformat.read, ".extxyz": export.read_extxyz,
-            ".xyzd": export.read_xyzd}
-_WRITERS = {".h5": fileformat.write, ".hdf5": fileformat.write, ".data": export.write_lammps_data,
-            ".extxyz": export.write_extxyz}
+_READERS = {".h5": fileformat.read, ".hdf5": fileformat.read, ".extxyz": export.read_extxyz, ".xyzd": export.read_xyzd}
+_WRITERS = {
+    ".h5": fileformat.write,
+    ".hdf5": fileformat.write,
+    ".data": export.write_lammps_data,
+    ".extxyz": export.write_extxyz,
+}
 
 
 def _format_of(path, table, what):

@@ -15,8 +15,7 @@ from scipy.spatial import cKDTree
 from .box import minimum_image
 
 
-def near_pairs(positions: np.ndarray, radii: np.ndarray, box: np.ndarray, max_gap: float,
-               relative: bool = True):
+def near_pairs(positions: np.ndarray, radii: np.ndarray, box: np.ndarray, max_gap: float, relative: bool = True):
     """All pairs whose gap is at most ``max_gap``.
 
     Parameters
@@ -56,8 +55,10 @@ def near_pairs(positions: np.ndarray, radii: np.ndarray, box: np.ndarray, max_ga
     reach = 2.0 * rmax * (1.0 + max_gap) if relative else 2.0 * rmax + max_gap
     reach = max(reach, 0.0)
     if reach * 2.0 >= box.min():
-        raise ValueError(f"near_pairs: search radius {reach:.4g} is more than half the smallest box length "
-                         f"{box.min():.4g}; use a larger box (more particles) or a smaller max_gap")
+        raise ValueError(
+            f"near_pairs: search radius {reach:.4g} is more than half the smallest box length "
+            f"{box.min():.4g}; use a larger box (more particles) or a smaller max_gap"
+        )
     # cKDTree's periodic mode needs data in [0, L); Packing guarantees that.
     tree = cKDTree(positions, boxsize=box)
     pairs = tree.query_pairs(r=reach, output_type="ndarray")
@@ -141,7 +142,7 @@ def check_overlaps(positions, radii, box, max_overlap: float = MAX_INPUT_OVERLAP
         worst, pair = float(own[k]), (k, k)
     try:
         i, j, gap, _ = near_pairs(positions, radii, box, 0.0, relative=False)
-    except ValueError:   # a box narrower than two diameters: every pair by brute force (small N)
+    except ValueError:  # a box narrower than two diameters: every pair by brute force (small N)
         i, j, gap = naive_near_pairs(positions, radii, box, 0.0, relative=False)
     count = int(np.sum(own > max_overlap))
     if gap.size:
@@ -153,8 +154,10 @@ def check_overlaps(positions, radii, box, max_overlap: float = MAX_INPUT_OVERLAP
     if worst > max_overlap:
         a, b = pair
         whom = f"sphere {a} overlaps its own periodic image" if a == b else f"spheres {a} and {b} overlap"
-        raise ValueError(f"{what}: {whom} by {worst:.3g} of the smaller diameter ({count} pair(s) beyond the "
-                         f"tolerance {max_overlap:g}); hard-sphere input must not overlap and relaxed packings "
-                         "overlap by ~1e-4, so the positions, radii or box are wrong (e.g. radii in another "
-                         "length unit): fix the file")
+        raise ValueError(
+            f"{what}: {whom} by {worst:.3g} of the smaller diameter ({count} pair(s) beyond the "
+            f"tolerance {max_overlap:g}); hard-sphere input must not overlap and relaxed packings "
+            "overlap by ~1e-4, so the positions, radii or box are wrong (e.g. radii in another "
+            "length unit): fix the file"
+        )
     return worst

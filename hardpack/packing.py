@@ -9,7 +9,8 @@ mapping ``info``.  It plays the role ASE's ``Atoms`` plays for atoms.
 from __future__ import annotations
 
 import copy
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -62,17 +63,25 @@ class Packing:
     so a Packing never aliases the caller's data.
     """
 
-    def __init__(self, positions, radii, box, velocities=None, info: Mapping[str, Any] | None = None,
-                 particle_data: Mapping[str, Any] | None = None,
-                 contacts: Mapping[str, Any] | None = None,
-                 contacts_attrs: Mapping[str, Any] | None = None):
+    def __init__(
+        self,
+        positions,
+        radii,
+        box,
+        velocities=None,
+        info: Mapping[str, Any] | None = None,
+        particle_data: Mapping[str, Any] | None = None,
+        contacts: Mapping[str, Any] | None = None,
+        contacts_attrs: Mapping[str, Any] | None = None,
+    ):
         self.box = as_box(box)
         pos = _check_array("positions", positions, (3,), None)
         n = pos.shape[0]
         if not np.all(np.isfinite(pos)):
             bad = int(np.flatnonzero(~np.all(np.isfinite(pos), axis=1))[0])
-            raise ValueError(f"positions: particle {bad} has a non-finite coordinate {pos[bad].tolist()}; "
-                             "remove or fix it")
+            raise ValueError(
+                f"positions: particle {bad} has a non-finite coordinate {pos[bad].tolist()}; remove or fix it"
+            )
         r = np.asarray(radii, dtype=np.float64)
         if r.ndim == 0:
             r = np.full(n, float(r))
@@ -117,7 +126,7 @@ class Packing:
     @property
     def packing_fraction(self) -> float:
         """Volume fraction φ = Σ (4/3) π r_i³ / V (overlaps are not subtracted)."""
-        return float(4.0 / 3.0 * np.pi * np.sum(self.radii ** 3) / self.volume)
+        return float(4.0 / 3.0 * np.pi * np.sum(self.radii**3) / self.volume)
 
     phi = packing_fraction
 
@@ -145,10 +154,18 @@ class Packing:
         if attrs is not None:
             self.contacts_attrs = dict(attrs)
 
-    def copy(self) -> "Packing":
+    def copy(self) -> Packing:
         """A deep copy."""
-        return Packing(self.positions, self.radii, self.box, self.velocities, self.info,
-                       self.particle_data, self.contacts, self.contacts_attrs)
+        return Packing(
+            self.positions,
+            self.radii,
+            self.box,
+            self.velocities,
+            self.info,
+            self.particle_data,
+            self.contacts,
+            self.contacts_attrs,
+        )
 
     def __repr__(self) -> str:
         box = "x".join(f"{x:.6g}" for x in self.box)
@@ -170,6 +187,7 @@ class Packing:
         is filled, flushed and then renamed over ``path``.
         """
         from .io import write
+
         write(self, path, **kwargs)
 
     def to_ase(self):
@@ -179,10 +197,12 @@ class Packing:
         ``atoms.arrays["radius"]`` and velocities, if any, as ASE velocities.
         """
         from .export import to_ase
+
         return to_ase(self)
 
     @classmethod
-    def from_ase(cls, atoms, radius_key: str = "radius") -> "Packing":
+    def from_ase(cls, atoms, radius_key: str = "radius") -> Packing:
         """Build a packing from an :class:`ase.Atoms` with an orthorhombic periodic cell."""
         from .export import from_ase
+
         return from_ase(atoms, radius_key=radius_key)

@@ -102,7 +102,7 @@ def toml_line(text: str, dotted: str, *, anywhere: bool = False) -> int | None:
         full = (current + "." if current else "") + _norm(m.group(1))
         if full == dotted or full.startswith(dotted + "."):
             return no
-        if "{" in line[m.end():] and dotted.startswith(full + ".") and inline.search(line, m.end()):
+        if "{" in line[m.end() :] and dotted.startswith(full + ".") and inline.search(line, m.end()):
             return no
     if anywhere:
         plain = re.compile(r"^\s*" + k + r"\s*=")

@@ -40,5 +40,6 @@ __all__ = ["Scene", "SceneError", "Material", *_DRIVER]
 def __getattr__(name):
     if name in _DRIVER:
         from . import driver
+
         return getattr(driver, name)
     raise AttributeError(f"module 'relax' has no attribute {name!r}")

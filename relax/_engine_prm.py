@@ -68,7 +68,7 @@ def parameter_vector(engine, params) -> np.ndarray:
     elif mode == "tsuji":
         # Tsuji et al. (1992): η = α(e) √(m* k) δ^{1/4} with F_n = k δ^{3/2}, i.e.
         # α √(m* F_n/δ) = α √(m* (2/3) k_n) in terms of the kernel's k_n = dF_n/dδ
-        # (the convention of LAMMPS' `damping tsuji`; tests/test_relax_lammps.py)
+        # (the convention of LAMMPS' `damping tsuji`; tests/relax/test_relax_lammps.py)
         prm[K.P_DAMP] = tsuji_alpha(e) * math.sqrt(2.0 / 3.0)
     prm[K.P_XT] = float(params.get("effects.friction.tangential_damping", 1.0))
     prm[K.P_MUR] = float(params.get("effects.rolling.mu_r", 0.0))
@@ -92,8 +92,12 @@ def parameter_vector(engine, params) -> np.ndarray:
     dref = reference_overlap(engine.effects, local, engine.R, engine.box, estar)
     # also cover the overlaps present at the start
     from hardpack.neighbors import near_pairs
-    i, j, gap, _ = near_pairs(np.mod(engine.x, engine.box), engine.R, engine.box, 0.0, relative=False) \
-        if not engine.grav else (None, None, np.zeros(0), None)
+
+    i, j, gap, _ = (
+        near_pairs(np.mod(engine.x, engine.box), engine.R, engine.box, 0.0, relative=False)
+        if not engine.grav
+        else (None, None, np.zeros(0), None)
+    )
     if gap.size:
         dref = max(dref, float(-gap.min()))
     rstar = float(engine.R.mean()) / 2.0

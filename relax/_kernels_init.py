@@ -31,7 +31,8 @@ def rsa_fill(R, box, periodic, zlo, zhi, seed, max_attempts, out):
     hi = np.where(periodic, box, zhi)
     # the "fraction" cell rule of the relaxer's neighbour list; no cap on the cells per axis;
     # in a box under three cells wide the nearest image of every placed grain is tested
-    pos, placed = rsa_place(R, box, seed=seed, periodic=periodic, lo=lo, hi=hi, max_attempts=max_attempts,
-                            rule="fraction", all_images=False)
+    pos, placed = rsa_place(
+        R, box, seed=seed, periodic=periodic, lo=lo, hi=hi, max_attempts=max_attempts, rule="fraction", all_images=False
+    )
     out[:placed] = pos[:placed]
     return placed

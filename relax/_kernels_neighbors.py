@@ -158,6 +158,7 @@ def remap_history(start_old, nbj_old, hist_old, start_new, nbj_new, hist_new):
 # The same lists, entry for entry (each row is searched exactly as build_half_list does it), built
 # on numba's threads: a count pass and a fill pass over the rows, in parallel, around a prefix sum.
 
+
 @njit(**JIT, inline="always")
 def _search_row(i, x, R, box, periodic, skin, nc, cidx, head, nxt, nbj, nbs, k):
     """Row i of the half list from the cell list, in build_half_list's order; returns the new count."""

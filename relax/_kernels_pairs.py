@@ -41,27 +41,27 @@ THREE = np.uint64(3)
 class CrossPairs(NamedTuple):
     """Blocks and cross pairs of the multi-threaded pair loop (``relax/_tpl_ppairs.py``), rebuilt with the list."""
 
-    blk: np.ndarray        #: (nblk+1,) int64, block b holds grains blk[b]:blk[b+1] (equal counts)
-    cstart: np.ndarray     #: (nblk+1,) int64, the cross pairs of block b's rows are slots cstart[b]:cstart[b+1]
-    ck: np.ndarray         #: (C,) int64, list entry of each cross slot (increasing)
-    crow: np.ndarray       #: (C,) int64, row grain i of each cross slot
+    blk: np.ndarray  #: (nblk+1,) int64, block b holds grains blk[b]:blk[b+1] (equal counts)
+    cstart: np.ndarray  #: (nblk+1,) int64, the cross pairs of block b's rows are slots cstart[b]:cstart[b+1]
+    ck: np.ndarray  #: (C,) int64, list entry of each cross slot (increasing)
+    crow: np.ndarray  #: (C,) int64, row grain i of each cross slot
     inc_start: np.ndarray  #: (N+1,) int64, CSR of the cross slots into each grain j ...
-    inc_c: np.ndarray      #: (C,) int64, ... the slots, increasing
+    inc_c: np.ndarray  #: (C,) int64, ... the slots, increasing
 
 
 class PairScratch(NamedTuple):
     """Scratch of the multi-threaded pair loop: results of the cross pairs and of the blocks."""
 
-    on: np.ndarray       #: (C,) bool, cross slot in contact
-    force: np.ndarray    #: (3C,) force on i
+    on: np.ndarray  #: (C,) bool, cross slot in contact
+    force: np.ndarray  #: (3C,) force on i
     ftorque: np.ndarray  #: (3C,) n × F_t (friction), else (0,)
     rtorque: np.ndarray  #: (3C,) rolling torque on j (rolling), else (0,)
     scalars: np.ndarray  #: (4C,) k_c, F_n, r, √(1/m_i) √(1/m_j)
-    pfn: np.ndarray      #: (M,) F_n of the contacts of blocks ≥ 1, in order, for the virial chain
-    pr: np.ndarray       #: (M,) their centre distances
-    bres: np.ndarray     #: (nblk, 4) per block: virial, Σ F_n, max δ/σ, max ω²
-    bint: np.ndarray     #: (nblk, 2) int64 per block: contacts, (F_n, r) pairs stored
-    bov: np.ndarray      #: (nblk,) max δ/σ of each block's cross pairs
+    pfn: np.ndarray  #: (M,) F_n of the contacts of blocks ≥ 1, in order, for the virial chain
+    pr: np.ndarray  #: (M,) their centre distances
+    bres: np.ndarray  #: (nblk, 4) per block: virial, Σ F_n, max δ/σ, max ω²
+    bint: np.ndarray  #: (nblk, 2) int64 per block: contacts, (F_n, r) pairs stored
+    bov: np.ndarray  #: (nblk,) max δ/σ of each block's cross pairs
 
 
 @njit(inline="always", **JIT_FAST)
@@ -79,8 +79,7 @@ def coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2, etat, kt, cap_t):
         ft1 *= sc
         ft2 *= sc
         ik = 1.0 / kt
-        return (True, ft0, ft1, ft2, -(ft0 + etat * vt0) * ik, -(ft1 + etat * vt1) * ik,
-                -(ft2 + etat * vt2) * ik)
+        return (True, ft0, ft1, ft2, -(ft0 + etat * vt0) * ik, -(ft1 + etat * vt1) * ik, -(ft2 + etat * vt2) * ik)
     return False, ft0, ft1, ft2, h0, h1, h2
 
 

@@ -34,8 +34,28 @@ from typing import NamedTuple
 import numpy as np
 
 # prm indices
-P_ESTAR, P_G8, P_MU, P_DAMP, P_XT, P_MUR, P_GBG, P_GROT, P_ALPHA, P_PT, P_EDOT, P_GAIN, P_G, \
-    P_FRAC, P_DTMAX, P_SKIN, P_DT, P_TIME, P_PENDING, P_WEPS = range(20)
+(
+    P_ESTAR,
+    P_G8,
+    P_MU,
+    P_DAMP,
+    P_XT,
+    P_MUR,
+    P_GBG,
+    P_GROT,
+    P_ALPHA,
+    P_PT,
+    P_EDOT,
+    P_GAIN,
+    P_G,
+    P_FRAC,
+    P_DTMAX,
+    P_SKIN,
+    P_DT,
+    P_TIME,
+    P_PENDING,
+    P_WEPS,
+) = range(20)
 N_PRM = 20
 # stats indices
 S_P, S_SUMFN, S_NC, S_OM2, S_NBUILD, S_MAXOV, S_EDOT, S_KE, S_STEPS, S_NEED, S_NWALL = range(11)
@@ -47,63 +67,62 @@ OK, OVERFLOW, NONFINITE = 0, 1, 2
 class Grains(NamedTuple):
     """Per-grain constants (internal order; reduced units, :mod:`relax.units`)."""
 
-    R: np.ndarray         #: (N,) radii (ℓ)
-    inv_m: np.ndarray     #: (N,) 1/m (1/(ρℓ³))
+    R: np.ndarray  #: (N,) radii (ℓ)
+    inv_m: np.ndarray  #: (N,) 1/m (1/(ρℓ³))
     sq_inv_m: np.ndarray  #: (N,) √(1/m), for the Gershgorin row sums
-    inv_I: np.ndarray     #: (N,) 1/I, or (0,) when grains do not rotate
+    inv_I: np.ndarray  #: (N,) 1/I, or (0,) when grains do not rotate
 
 
 class Motion(NamedTuple):
     """The integrated state and the last force evaluation (the step kernel writes every field)."""
 
-    x: np.ndarray       #: (N, 3) positions (ℓ), unwrapped between list builds
-    v: np.ndarray       #: (N, 3) velocities (ℓ/τ), at the half step
-    w: np.ndarray       #: (N, 3) or (0, 3) angular velocities (1/τ)
-    f: np.ndarray       #: (N, 3) net force (Gℓ²): contacts, walls, gravity
-    tq: np.ndarray      #: (N, 3) or (0, 3) torques (Gℓ³)
-    stiff: np.ndarray   #: (N,) Gershgorin row sums, a bound on ω_i² (1/τ²); > 0 iff grain i touches something
-    hw: np.ndarray      #: (N, 2, 2) or (0, 2, 2) Mindlin displacement of the floor and lid contacts (ℓ)
-    box: np.ndarray     #: (3,) box lengths (ℓ); the servo strains it
+    x: np.ndarray  #: (N, 3) positions (ℓ), unwrapped between list builds
+    v: np.ndarray  #: (N, 3) velocities (ℓ/τ), at the half step
+    w: np.ndarray  #: (N, 3) or (0, 3) angular velocities (1/τ)
+    f: np.ndarray  #: (N, 3) net force (Gℓ²): contacts, walls, gravity
+    tq: np.ndarray  #: (N, 3) or (0, 3) torques (Gℓ³)
+    stiff: np.ndarray  #: (N,) Gershgorin row sums, a bound on ω_i² (1/τ²); > 0 iff grain i touches something
+    hw: np.ndarray  #: (N, 2, 2) or (0, 2, 2) Mindlin displacement of the floor and lid contacts (ℓ)
+    box: np.ndarray  #: (3,) box lengths (ℓ); the servo strains it
 
 
 class NeighbourList(NamedTuple):
     """The half list in CSR form (:mod:`relax._kernels_neighbors`) and the state it was built at."""
 
-    start: np.ndarray     #: (N+1,) int64, grain i's entries are start[i]:start[i+1]
-    nbj: np.ndarray       #: (M,) int64 neighbour j > i of each entry (M: the capacity)
-    nbs: np.ndarray       #: (M, 3) int32 periodic image of j: x_j + nbs·L − x_i is the separation
-    hist: np.ndarray      #: (M, 3) or (0, 3) Mindlin tangential displacement per entry (ℓ)
-    xref: np.ndarray      #: (N, 3) positions at the last build (ℓ), for the rebuild test
-    box_ref: np.ndarray   #: (3,) box at the last build (ℓ)
+    start: np.ndarray  #: (N+1,) int64, grain i's entries are start[i]:start[i+1]
+    nbj: np.ndarray  #: (M,) int64 neighbour j > i of each entry (M: the capacity)
+    nbs: np.ndarray  #: (M, 3) int32 periodic image of j: x_j + nbs·L − x_i is the separation
+    hist: np.ndarray  #: (M, 3) or (0, 3) Mindlin tangential displacement per entry (ℓ)
+    xref: np.ndarray  #: (N, 3) positions at the last build (ℓ), for the rebuild test
+    box_ref: np.ndarray  #: (3,) box at the last build (ℓ)
     periodic: np.ndarray  #: (3,) bool, periodic axes (z is walled under gravity)
 
 
 class Records(NamedTuple):
     """The contact table written by the last force evaluation of a recording chunk (else (0, ·) arrays)."""
 
-    fn: np.ndarray      #: (M, 3) normal force on j from i (Gℓ²)
-    ft: np.ndarray      #: (M, 3) tangential force on j from i (Gℓ²)
-    ov: np.ndarray      #: (M,) overlap δ (ℓ)
-    slide: np.ndarray   #: (M,) bool, |F_t| at the Coulomb cap
-    on: np.ndarray      #: (M,) bool, entry in contact
-    wall: np.ndarray    #: (N, 2, 6) floor and lid: (in contact, δ, F_n, F_t,x, F_t,y, sliding), or (0, 2, 6)
+    fn: np.ndarray  #: (M, 3) normal force on j from i (Gℓ²)
+    ft: np.ndarray  #: (M, 3) tangential force on j from i (Gℓ²)
+    ov: np.ndarray  #: (M,) overlap δ (ℓ)
+    slide: np.ndarray  #: (M,) bool, |F_t| at the Coulomb cap
+    on: np.ndarray  #: (M,) bool, entry in contact
+    wall: np.ndarray  #: (N, 2, 6) floor and lid: (in contact, δ, F_n, F_t,x, F_t,y, sliding), or (0, 2, 6)
 
 
 class PairLaw(NamedTuple):
     """Scalars of the contact law (reduced units), assembled by the step kernel before each force evaluation."""
 
-    estar: float   #: E* (G)
-    g8: float      #: 8 G* (G): k_t = 8 G* √(R* δ)
-    mu: float      #: sliding friction coefficient
-    cdamp: float   #: normal damping coefficient c of the law DMODE (see :func:`make_chunk`)
-    xt: float      #: tangential damping η_t / η_n
-    mur: float     #: rolling friction coefficient μ_r
-    weps: float    #: floor of |ω_rel| in the rolling torque's direction (1/τ)
-    hdt: float     #: time step of the tangential increment (τ; 0 at the first evaluation of a chunk)
+    estar: float  #: E* (G)
+    g8: float  #: 8 G* (G): k_t = 8 G* √(R* δ)
+    mu: float  #: sliding friction coefficient
+    cdamp: float  #: normal damping coefficient c of the law DMODE (see :func:`make_chunk`)
+    xt: float  #: tangential damping η_t / η_n
+    mur: float  #: rolling friction coefficient μ_r
+    weps: float  #: floor of |ω_rel| in the rolling torque's direction (1/τ)
+    hdt: float  #: time step of the tangential increment (τ; 0 at the first evaluation of a chunk)
 
 
-def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo: bool, grav: bool,
-               par: bool = False):
+def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo: bool, grav: bool, par: bool = False):
     """The chunk kernel for one effect set (generated, imported and cached on first use).
 
     Parameters
@@ -130,5 +149,6 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     """
     from ._kernels_codegen import kernel_module
 
-    return kernel_module("step", fric=fric, roll=roll, dmode=dmode, bg=bg, local=local, servo=servo,
-                         grav=grav, par=par).chunk
+    return kernel_module(
+        "step", fric=fric, roll=roll, dmode=dmode, bg=bg, local=local, servo=servo, grav=grav, par=par
+    ).chunk

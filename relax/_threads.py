@@ -31,6 +31,7 @@ def available_cores() -> int:
 def numba_pool() -> int:
     """The size of numba's thread pool (``NUMBA_NUM_THREADS``), without starting it."""
     import numba
+
     return int(numba.config.NUMBA_NUM_THREADS)
 
 
@@ -82,6 +83,7 @@ def numba_threads(threads: int):
     """
     os.environ.setdefault("OMP_WAIT_POLICY", OMP_WAIT_POLICY)
     import numba
+
     old = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:

@@ -76,8 +76,7 @@ def forget_history(k3, hist):
 
 
 @njit(inline="always", **JIT_FAST)
-def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, mj_inv, v, w,
-             hist, law):
+def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, mj_inv, v, w, hist, law):
     """The contact law of a list entry (i, j) in contact (r² < σ²): Hertz normal force, normal
     damping, Mindlin spring with Coulomb cap (FRIC), rolling resistance (ROLL).  Inlined into
     both pair loops, after their :func:`pair_gap` test (straight-line code, no early return:
@@ -178,8 +177,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         ft0 = -kt * h0 - etat * vt0
         ft1 = -kt * h1 - etat * vt1
         ft2 = -kt * h2 - etat * vt2
-        slide, ft0, ft1, ft2, h0, h1, h2 = coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2,
-                                                       etat, kt, mu * fn)
+        slide, ft0, ft1, ft2, h0, h1, h2 = coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2, etat, kt, mu * fn)
         hist[k3] = h0
         hist[k3 + ONE] = h1
         hist[k3 + TWO] = h2
@@ -272,9 +270,9 @@ def pair_forces(m, g, nl, law, rec):
                     rec.on[k] = False
                 continue
             mj_inv = inv_m[j]
-            (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta,
-             slide) = pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv,
-                               mj_inv, v, w, hist, law)
+            (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta, slide) = pair_law(
+                k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, mj_inv, v, w, hist, law
+            )
             if ov > maxov:
                 maxov = ov
             if FRIC:
@@ -391,8 +389,7 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                 etat = xt * eta
                 ft0 = -kt * h0 - etat * u0
                 ft1 = -kt * h1 - etat * u1
-                slide, ft0, ft1, _, h0, h1, _ = coulomb_cap(ft0, ft1, 0.0, h0, h1, 0.0, u0, u1, 0.0,
-                                                            etat, kt, mu * fn)
+                slide, ft0, ft1, _, h0, h1, _ = coulomb_cap(ft0, ft1, 0.0, h0, h1, 0.0, u0, u1, 0.0, etat, kt, mu * fn)
                 hw[i, side, 0] = h0
                 hw[i, side, 1] = h1
                 f[i, 0] += ft0

@@ -32,7 +32,7 @@ contiguous index blocks, one per thread; rows of a half list hold j > i):
 
 The contact law is the serial loop's own ``pair_gap``, ``forget_history`` and ``pair_law``, imported from the serial
 loop's generated module of the same flags and inlined here; what differs is only the
-order of the accumulations, which follows the serial loop's (``tests/test_relax_threads.py``
+order of the accumulations, which follows the serial loop's (``tests/relax/test_relax_threads.py``
 compares the two kernels bit for bit on every effect set).  The kernels' arguments are the
 named tuples of :mod:`relax._kernels_step` and :class:`relax._kernels_pairs.CrossPairs`,
 :class:`relax._kernels_pairs.PairScratch`; inside a parallel function their arrays are
@@ -147,9 +147,31 @@ def cross_pass(m, g, nl, law, cross, work):
                     con[c] = False
                     continue
                 con[c] = True
-                (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d,
-                 _sl) = pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv,
-                                 inv_m[j], v, w, hist, law)
+                (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d, _sl) = (
+                    pair_law(
+                        k3,
+                        j3,
+                        dx0,
+                        dx1,
+                        dx2,
+                        r2,
+                        Ri,
+                        Rj,
+                        sig,
+                        vi0,
+                        vi1,
+                        vi2,
+                        wi0,
+                        wi1,
+                        wi2,
+                        mi_inv,
+                        inv_m[j],
+                        v,
+                        w,
+                        hist,
+                        law,
+                    )
+                )
                 if ov > maxov:
                     maxov = ov
                 c3 = THREE * np.uint64(c)
@@ -239,8 +261,21 @@ def stored_cross(c, cf, ct, cm, cs):
         m0 = cm[c3]
         m1 = cm[c3 + ONE]
         m2 = cm[c3 + TWO]
-    return (cf[c3], cf[c3 + ONE], cf[c3 + TWO], t0, t1, t2, m0, m1, m2, cs[c4], cs[c4 + ONE], cs[c4 + TWO],
-            cs[c4 + THREE])
+    return (
+        cf[c3],
+        cf[c3 + ONE],
+        cf[c3 + TWO],
+        t0,
+        t1,
+        t2,
+        m0,
+        m1,
+        m2,
+        cs[c4],
+        cs[c4 + ONE],
+        cs[c4 + TWO],
+        cs[c4 + THREE],
+    )
 
 
 @njit(**JIT_PAR)
@@ -316,9 +351,31 @@ def block_pass(m, g, nl, law, cross, work, want_sums):
                         forget_history(k3, hist)
                         continue
                     mj_inv = inv_m[j]
-                    (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d,
-                     _sl) = pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2,
-                                     mi_inv, mj_inv, v, w, hist, law)
+                    (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d, _sl) = (
+                        pair_law(
+                            k3,
+                            j3,
+                            dx0,
+                            dx1,
+                            dx2,
+                            r2,
+                            Ri,
+                            Rj,
+                            sig,
+                            vi0,
+                            vi1,
+                            vi2,
+                            wi0,
+                            wi1,
+                            wi2,
+                            mi_inv,
+                            mj_inv,
+                            v,
+                            w,
+                            hist,
+                            law,
+                        )
+                    )
                     if ov > maxov:
                         maxov = ov
                     if FRIC:
@@ -416,6 +473,15 @@ def work_arrays(ncross, cap, nblk):
     """Scratch of :func:`pair_forces` for ``ncross`` cross slots and a list capacity ``cap``
     (:class:`relax._kernels_pairs.PairScratch`; an absent effect's arrays are empty)."""
     nrot = ncross if ROT else 0
-    return PairScratch(np.zeros(ncross, np.bool_), np.zeros(3 * ncross), np.zeros(3 * nrot if FRIC else 0),
-                       np.zeros(3 * nrot if ROLL else 0), np.zeros(4 * ncross), np.zeros(cap), np.zeros(cap),
-                       np.zeros((nblk, 4)), np.zeros((nblk, 2), np.int64), np.zeros(nblk))
+    return PairScratch(
+        np.zeros(ncross, np.bool_),
+        np.zeros(3 * ncross),
+        np.zeros(3 * nrot if FRIC else 0),
+        np.zeros(3 * nrot if ROLL else 0),
+        np.zeros(4 * ncross),
+        np.zeros(cap),
+        np.zeros(cap),
+        np.zeros((nblk, 4)),
+        np.zeros((nblk, 2), np.int64),
+        np.zeros(nblk),
+    )

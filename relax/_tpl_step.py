@@ -195,6 +195,7 @@ def kinetic_serial(v, w, inv_m, inv_I):
 # single function, so the compiler contracts the same multiply-adds as before the split
 # (the bits and the speed do not change).
 
+
 @njit(inline="always", **JIT_FAST)
 def list_is_stale(m, nl, sig_max, skin, dmax2_next):
     """Neighbour-list check: True if some pair not in the list may have come into contact.
@@ -389,7 +390,7 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
         nblk = max(1, min(nblk, n))
         cross = cross_structure(nlist.start, nlist.nbj, nblk)
         work = work_arrays(cross.ck.shape[0], nlist.nbj.shape[0], nblk)
-    dmax2_next = -1.0   # PAR: the rebuild test's maximum, computed in the previous step's last loop
+    dmax2_next = -1.0  # PAR: the rebuild test's maximum, computed in the previous step's last loop
     for s in range(nsteps + 1):
         # ---------------------------------------------- neighbour list
         if list_is_stale(motion, nlist, sig_max, skin, dmax2_next):
@@ -408,11 +409,19 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
         rec = record and s == nsteps
         # flat views for the pair loop (see relax._kernels_pairs)
         fm = Motion(x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1), stiff, hw, box)
-        fl = NeighbourList(nlist.start, nlist.nbj, nlist.nbs.reshape(-1), nlist.hist.reshape(-1), nlist.xref,
-                           nlist.box_ref, nlist.periodic)
+        fl = NeighbourList(
+            nlist.start,
+            nlist.nbj,
+            nlist.nbs.reshape(-1),
+            nlist.hist.reshape(-1),
+            nlist.xref,
+            nlist.box_ref,
+            nlist.periodic,
+        )
         if rec:
-            fr = Records(records.fn.reshape(-1), records.ft.reshape(-1), records.ov, records.slide, records.on,
-                         records.wall)
+            fr = Records(
+                records.fn.reshape(-1), records.ft.reshape(-1), records.ov, records.slide, records.on, records.wall
+            )
             vir, sumfn, ncont, maxov, om2 = pairs_rec(fm, grains, fl, law, fr)
         elif PAR:
             # the virial and Σ F_n (a serial chain) only where they are used: by the servo, and as
@@ -434,10 +443,24 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
         # ----------------------------------- time step, kick and drift
         dt = time_step(om2, prm[P_FRAC], prm[P_DTMAX])
         if PAR:
-            ke, dmax2_next = kick_drift_par(x, v, w, f, tq, grains.inv_m, grains.inv_I, dt, prm[P_ALPHA],
-                                            prm[P_GBG], prm[P_GROT], nlist.xref, box, nlist.box_ref)
+            ke, dmax2_next = kick_drift_par(
+                x,
+                v,
+                w,
+                f,
+                tq,
+                grains.inv_m,
+                grains.inv_I,
+                dt,
+                prm[P_ALPHA],
+                prm[P_GBG],
+                prm[P_GROT],
+                nlist.xref,
+                box,
+                nlist.box_ref,
+            )
             if s == nsteps - 1 and math.isfinite(ke):
-                ke = kinetic_serial(v, w, grains.inv_m, grains.inv_I)   # the statistic: the serial loop's sum
+                ke = kinetic_serial(v, w, grains.inv_m, grains.inv_I)  # the statistic: the serial loop's sum
         else:
             ke = kick_drift(grains, motion, dt, prm[P_ALPHA], prm[P_GBG], prm[P_GROT])
         if not math.isfinite(ke):

@@ -55,21 +55,31 @@ def output_name(scene, mu: float, outdir=".") -> Path:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scene", help="scene file (TOML) or built-in scene name, e.g. rcp-line or scenes/rcp-line.toml "
-                                 "(`coordinon scenes` lists the built-in ones)")
-    p.add_argument("--mu", type=parse_mu_list, default=None,
-                   help="friction coefficient(s), comma separated (default: the scene's)")
-    p.add_argument("--input", default=None,
-                   help="start from this packing file (or built-in packing name, e.g. ls_n300_s1) "
-                        "instead of the scene's input")
+    p.add_argument(
+        "scene",
+        help="scene file (TOML) or built-in scene name, e.g. rcp-line or scenes/rcp-line.toml "
+        "(`coordinon scenes` lists the built-in ones)",
+    )
+    p.add_argument(
+        "--mu", type=parse_mu_list, default=None, help="friction coefficient(s), comma separated (default: the scene's)"
+    )
+    p.add_argument(
+        "--input",
+        default=None,
+        help="start from this packing file (or built-in packing name, e.g. ls_n300_s1) instead of the scene's input",
+    )
     p.add_argument("-o", "--output", default=None, help="output packing (.h5); one μ only")
     p.add_argument("--outdir", default=".", help="folder for default output names (<scene>_mu<mu>.h5)")
     p.add_argument("--resume", action="store_true", help="continue from the output's checkpoint")
     p.add_argument("--checkpoint", default=None, help="checkpoint path (default: <output>.ckpt.h5)")
     p.add_argument("--max-steps", type=int, default=None, help="override stop.max_steps")
-    p.add_argument("--threads", type=_threads_arg, default=None,
-                   help="threads of the step kernel (default: all cores of this process's affinity from "
-                        "4000 grains on, else 1); the results are the same bits for any number")
+    p.add_argument(
+        "--threads",
+        type=_threads_arg,
+        default=None,
+        help="threads of the step kernel (default: all cores of this process's affinity from "
+        "4000 grains on, else 1); the results are the same bits for any number",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
@@ -104,35 +114,53 @@ def run_command(args) -> int:
             old = out.with_name(out.name + ".ckpt.npz")
             if not args.checkpoint and old.is_file():
                 # the name an older coordinon gave its numpy checkpoints: say why it is not continued
-                raise FileNotFoundError(f"--resume: no checkpoint {str(ckpt)!r}; {str(old)!r} is a checkpoint of an "
-                                        "older coordinon version (numpy .npz), which cannot be resumed: delete it "
-                                        "and run without --resume to start afresh")
-            raise FileNotFoundError(f"--resume: no checkpoint {str(ckpt)!r} to resume from (a run leaves one "
-                                    "when it is interrupted or stops unconverged); run without --resume "
-                                    "to start afresh")
+                raise FileNotFoundError(
+                    f"--resume: no checkpoint {str(ckpt)!r}; {str(old)!r} is a checkpoint of an "
+                    "older coordinon version (numpy .npz), which cannot be resumed: delete it "
+                    "and run without --resume to start afresh"
+                )
+            raise FileNotFoundError(
+                f"--resume: no checkpoint {str(ckpt)!r} to resume from (a run leaves one "
+                "when it is interrupted or stops unconverged); run without --resume "
+                "to start afresh"
+            )
         jobs.append((mu, out, ckpt))
     packing = read(resolve("packing", args.input)) if args.input is not None else None
     status = 0
     for mu, out, ckpt in jobs:
         try:
             with _sigterm_interrupts(RunInterrupted):
-                result = run(scene, packing.copy() if packing is not None else None, mu=mu, checkpoint=ckpt,
-                             resume=args.resume, progress=not args.quiet,
-                             max_steps=args.max_steps, source=args.input, threads=args.threads)
+                result = run(
+                    scene,
+                    packing.copy() if packing is not None else None,
+                    mu=mu,
+                    checkpoint=ckpt,
+                    resume=args.resume,
+                    progress=not args.quiet,
+                    max_steps=args.max_steps,
+                    source=args.input,
+                    threads=args.threads,
+                )
         except RunInterrupted as exc:
             name = signal.Signals(exc.signum).name
             where = f" at step {exc.steps}" if exc.steps is not None else ""
-            saved = (f"; state saved to {exc.checkpoint}: continue with --resume" if exc.checkpoint
-                     else "; nothing saved")
+            saved = (
+                f"; state saved to {exc.checkpoint}: continue with --resume" if exc.checkpoint else "; nothing saved"
+            )
             print(f"relax: {out}: interrupted by {name}{where}{saved}", file=sys.stderr)
             return 128 + exc.signum
         result.info["scene"] = str(args.scene)
         result.write(out)
-        print(f"{out}: mu={mu:g} phi={result.packing_fraction:.5f} Z={result.info['Z']:.4f} "
-              f"converged={result.info['converged']}")
+        print(
+            f"{out}: mu={mu:g} phi={result.packing_fraction:.5f} Z={result.info['Z']:.4f} "
+            f"converged={result.info['converged']}"
+        )
         if not result.info["converged"]:
-            print(f"relax: {out}: did NOT reach static equilibrium ({result.info['stop_reason']}); "
-                  f"continue with --resume", file=sys.stderr)
+            print(
+                f"relax: {out}: did NOT reach static equilibrium ({result.info['stop_reason']}); "
+                f"continue with --resume",
+                file=sys.stderr,
+            )
             status = 3
     return status
 
@@ -173,8 +201,11 @@ class _sigterm_interrupts:
 
 def register(subparsers) -> None:
     """Add ``coordinon relax``."""
-    p = subparsers.add_parser("relax", help="relax a packing with Hertz–Mindlin friction as a scene prescribes",
-                              description="Drive a packing to static equilibrium (scene file, friction μ).")
+    p = subparsers.add_parser(
+        "relax",
+        help="relax a packing with Hertz–Mindlin friction as a scene prescribes",
+        description="Drive a packing to static equilibrium (scene file, friction μ).",
+    )
     add_arguments(p)
     p.set_defaults(func=run_command)
 
@@ -183,8 +214,9 @@ def main(argv=None) -> int:
     """``python -m relax SCENE --mu 0,0.1,1`` (the per-μ series)."""
     from .scene import SceneError
 
-    p = argparse.ArgumentParser(prog="python -m relax",
-                                description="Relax a packing at one or several friction coefficients μ.")
+    p = argparse.ArgumentParser(
+        prog="python -m relax", description="Relax a packing at one or several friction coefficients μ."
+    )
     add_arguments(p)
     args = p.parse_args(argv)
     try:

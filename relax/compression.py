@@ -64,8 +64,10 @@ class Compression:
         if self.pre > 0 and self.mode != "servo":
             raise ValueError("protocol.preload_pressure: needs protocol.compression = 'servo'")
         if self.pre > 0 and self.pre <= self.pt:
-            raise ValueError("protocol.preload_pressure: must exceed effects.pressure.target "
-                             "(the packing is unloaded from it to the target)")
+            raise ValueError(
+                "protocol.preload_pressure: must exceed effects.pressure.target "
+                "(the packing is unloaded from it to the target)"
+            )
         self.stage = {"hold": "compress"}.get(self.mode, "servo")
         if self.pre > 0:
             self.stage = "preload"
@@ -98,8 +100,11 @@ class Compression:
         if self.mode != "servo":
             out.update(compression=self.mode, n_holds=int(self.n_holds))
         if self.pre > 0:
-            out.update(preload_pressure=float(self.pre * shear_modulus), preload_phi=float(self.pre_phi),
-                       preload_steps=int(self.pre_steps))
+            out.update(
+                preload_pressure=float(self.pre * shear_modulus),
+                preload_phi=float(self.pre_phi),
+                preload_steps=int(self.pre_steps),
+            )
         return out
 
     # ---------------------------------------------------------- control
@@ -120,8 +125,11 @@ class Compression:
             fast = engine.pressure_red < self.switch * self.pt
             engine.strain_rate_cap_red = self._edot(self.i_fast if fast else self.i_max, self.pt)
         else:  # hold mode
-            engine.strain_rate_cap_red = {"compress": self._edot(self.i_fast, self.pt), "hold": 0.0,
-                                    "finish": self._edot(self.i_max, self.pt)}[stage]
+            engine.strain_rate_cap_red = {
+                "compress": self._edot(self.i_fast, self.pt),
+                "hold": 0.0,
+                "finish": self._edot(self.i_max, self.pt),
+            }[stage]
 
     def update(self, engine, static: bool) -> None:
         """One decision at a chunk boundary.

@@ -40,8 +40,18 @@ from hardpack.packing import Packing
 from .engine import Engine
 from .state import CHUNK_STEPS, PHI_MAX, RelaxState, init, load_checkpoint, save_checkpoint, to_packing
 
-__all__ = ["run", "advance", "init", "to_packing", "load_checkpoint", "RelaxState", "RunInterrupted",
-           "ImpossibleRunError", "CHUNK_STEPS", "PHI_MAX"]
+__all__ = [
+    "run",
+    "advance",
+    "init",
+    "to_packing",
+    "load_checkpoint",
+    "RelaxState",
+    "RunInterrupted",
+    "ImpossibleRunError",
+    "CHUNK_STEPS",
+    "PHI_MAX",
+]
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -107,14 +117,16 @@ def _check_invariants(engine: Engine, phi_max: float) -> None:
             f"relax: stopped at step {engine.steps}: the periodic box ({' x '.join(f'{b:.4g}' for b in engine.box)}) "
             f"has shrunk below twice the neighbour cutoff {cut:.4g} (2 R_max + skin) with {engine.n} grains, "
             "too few to hold the target pressure; use more grains (N >= 50) or check the material "
-            "(e.g. material.shear_modulus given as a bare number in Pa)")
+            "(e.g. material.shear_modulus given as a bare number in Pa)"
+        )
     phi = engine.phi
     if not phi < phi_max:
         raise ImpossibleRunError(
             f"relax: stopped at step {engine.steps}: packing fraction {phi:.4g} exceeds {phi_max:.4g} (the densest "
             "sphere packing, 0.7405, plus the overlaps of soft contacts): the grains are being squeezed into "
             "each other; check material.shear_modulus against effects.pressure.target (a bare number is Pa: "
-            "write '29 GPa')")
+            "write '29 GPa')"
+        )
 
 
 def _say(msg: str, progress: bool) -> None:
@@ -125,21 +137,36 @@ def _say(msg: str, progress: bool) -> None:
 def _trace_row(state: RelaxState, fr: float, ke_ratio: float) -> dict:
     """One chunk boundary of ``trace`` (see :func:`run`)."""
     engine = state.engine
-    return {"steps": engine.steps, "wall_s": state.wall_time_s - state.wall_before_s, "phi": engine.phi,
-            "P_pa": engine.pressure_red * state.scene.material.shear_modulus,
-            "contacts_per_grain": 2.0 * engine.n_contacts / engine.n, "force_ratio": fr, "ke_ratio": ke_ratio,
-            "stage": state.compression.stage}
+    return {
+        "steps": engine.steps,
+        "wall_s": state.wall_time_s - state.wall_before_s,
+        "phi": engine.phi,
+        "P_pa": engine.pressure_red * state.scene.material.shear_modulus,
+        "contacts_per_grain": 2.0 * engine.n_contacts / engine.n,
+        "force_ratio": fr,
+        "ke_ratio": ke_ratio,
+        "stage": state.compression.stage,
+    }
 
 
 def _progress_line(state: RelaxState, fr: float, ke_ratio: float) -> str:
     engine = state.engine
-    return (f"relax: step {engine.steps:>9d}  phi={engine.phi:.5f}  "
-            f"P={engine.pressure_red * state.scene.material.shear_modulus:.4g} Pa  contacts={engine.n_contacts}  "
-            f"F_res/<f>={fr:.2e}  KE={ke_ratio:.2e}  dt={engine.dt_red * engine.tau_s:.3g} s")
+    return (
+        f"relax: step {engine.steps:>9d}  phi={engine.phi:.5f}  "
+        f"P={engine.pressure_red * state.scene.material.shear_modulus:.4g} Pa  contacts={engine.n_contacts}  "
+        f"F_res/<f>={fr:.2e}  KE={ke_ratio:.2e}  dt={engine.dt_red * engine.tau_s:.3g} s"
+    )
 
 
-def advance(state: RelaxState, *, max_steps: int | None = None, max_wall_time: float | None = None,
-            checkpoint=None, progress: bool = True, trace: list | None = None) -> str:
+def advance(
+    state: RelaxState,
+    *,
+    max_steps: int | None = None,
+    max_wall_time: float | None = None,
+    checkpoint=None,
+    progress: bool = True,
+    trace: list | None = None,
+) -> str:
     """Step ``state`` chunk by chunk until the stop criteria hold or a budget is spent.
 
     Parameters
@@ -236,10 +263,20 @@ def advance(state: RelaxState, *, max_steps: int | None = None, max_wall_time: f
     return reason
 
 
-def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume: bool = False,
-        progress: bool = True, max_steps: int | None = None, source: str | None = None,
-        threads: int | None = None, trace: list | None = None,
-        max_wall_time: float | None = None) -> Packing:
+def run(
+    scene,
+    packing=None,
+    *,
+    mu: float | None = None,
+    checkpoint=None,
+    resume: bool = False,
+    progress: bool = True,
+    max_steps: int | None = None,
+    source: str | None = None,
+    threads: int | None = None,
+    trace: list | None = None,
+    max_wall_time: float | None = None,
+) -> Packing:
     """Relax ``packing`` to static equilibrium under ``scene`` (:func:`init`, :func:`advance`, :func:`to_packing`).
 
     Parameters
@@ -312,9 +349,13 @@ def run(scene, packing=None, *, mu: float | None = None, checkpoint=None, resume
         if checkpoint is None:
             raise ValueError("resume: needs a checkpoint path")
         load_checkpoint(state, checkpoint, progress=progress)
-    reason = advance(state, max_steps=max_steps, max_wall_time=max_wall_time, checkpoint=checkpoint,
-                     progress=progress, trace=trace)
+    reason = advance(
+        state, max_steps=max_steps, max_wall_time=max_wall_time, checkpoint=checkpoint, progress=progress, trace=trace
+    )
     out = to_packing(state)
-    _say(f"relax: {reason} after {state.steps} steps, {state.wall_time_s:.1f} s: phi={out.packing_fraction:.5f} "
-         f"Z={out.info['Z']:.4f} P={out.info['pressure']:.4g} Pa rattlers={out.info['n_rattlers']}", progress)
+    _say(
+        f"relax: {reason} after {state.steps} steps, {state.wall_time_s:.1f} s: phi={out.packing_fraction:.5f} "
+        f"Z={out.info['Z']:.4f} P={out.info['pressure']:.4g} Pa rattlers={out.info['n_rattlers']}",
+        progress,
+    )
     return out

@@ -43,16 +43,16 @@ def rotates(effects: frozenset) -> bool:
 
 def tsuji_alpha(e: float) -> float:
     """Tsuji's damping prefactor α(e) for Hertz contacts (polynomial fit used by LAMMPS ``tsuji``)."""
-    return (1.2728 - 4.2783 * e + 11.087 * e ** 2 - 22.348 * e ** 3 + 27.467 * e ** 4
-            - 18.022 * e ** 5 + 4.8218 * e ** 6)
+    return 1.2728 - 4.2783 * e + 11.087 * e**2 - 22.348 * e**3 + 27.467 * e**4 - 18.022 * e**5 + 4.8218 * e**6
 
 
 def restitution_beta(e: float) -> float:
     """β = ln e / √(ln² e + π²) (≤ 0); the restitution damping prefactor is -2√(5/6) β."""
     import math
+
     if e >= 1.0:
         return 0.0
     if e <= 0.0:
         return -1.0
     le = math.log(e)
-    return le / math.sqrt(le * le + math.pi ** 2)
+    return le / math.sqrt(le * le + math.pi**2)

@@ -63,8 +63,19 @@ class Engine:
         serial kernel's bit for bit, so the number is not part of the state.
     """
 
-    def __init__(self, positions, radii, box, effects, params, material, length_scale_m, mu: float,
-                 sort: bool = False, threads: int = 1):
+    def __init__(
+        self,
+        positions,
+        radii,
+        box,
+        effects,
+        params,
+        material,
+        length_scale_m,
+        mu: float,
+        sort: bool = False,
+        threads: int = 1,
+    ):
         self.effects = frozenset(effects)
         n = positions.shape[0]
         # optional spatial ordering of the grains (cells of one diameter, like LAMMPS' atom sorting):
@@ -87,10 +98,10 @@ class Engine:
         self.energy_j = self.force_n * self.length_scale_m
         self.mu = float(mu)
         self.R = np.ascontiguousarray(radii, dtype=np.float64)
-        mass = 4.0 / 3.0 * math.pi * self.R ** 3
+        mass = 4.0 / 3.0 * math.pi * self.R**3
         self.mass = mass
         self.inv_m = 1.0 / mass
-        self.sq_inv_m = np.sqrt(self.inv_m)   # for the Gershgorin row sums of the pair loop
+        self.sq_inv_m = np.sqrt(self.inv_m)  # for the Gershgorin row sums of the pair loop
         self.x = np.ascontiguousarray(positions, dtype=np.float64).copy()
         self.v = np.zeros((n, 3))
         self.f = np.zeros((n, 3))
@@ -98,7 +109,7 @@ class Engine:
         if self.rot:
             self.w = np.zeros((n, 3))
             self.tq = np.zeros((n, 3))
-            self.inv_I = 1.0 / (0.4 * mass * self.R ** 2)
+            self.inv_I = 1.0 / (0.4 * mass * self.R**2)
         else:  # a frictionless scene stores and integrates no rotations
             self.w = np.zeros((0, 3))
             self.tq = np.zeros((0, 3))
@@ -117,9 +128,15 @@ class Engine:
         self.stats = np.zeros(K.N_STATS)
         self.prm = parameter_vector(self, params)
         self.threads = 1
-        self._kernel_args = (self.fric, self.roll, NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
-                             "background_damping" in self.effects, "local_damping" in self.effects,
-                             self.servo, self.grav)
+        self._kernel_args = (
+            self.fric,
+            self.roll,
+            NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
+            "background_damping" in self.effects,
+            "local_damping" in self.effects,
+            self.servo,
+            self.grav,
+        )
         self.set_threads(threads)
         self.steps = 0
         self.rebuild()
@@ -135,6 +152,7 @@ class Engine:
         if isinstance(threads, bool) or int(threads) != threads or threads < 1:
             raise ValueError(f"threads: expected an integer >= 1, got {threads!r}")
         from ._threads import numba_pool
+
         threads = min(int(threads), numba_pool())
         self.threads = threads
         #: blocks of the multi-threaded pair loop (one per thread; any number gives the same bits)
@@ -212,13 +230,19 @@ class Engine:
             else:
                 rec = K.Records(self._empty3, self._empty3, self._empty1, self._emptyb, self._emptyb, self._emptyw)
             # the tuples are made per call: a rebuild or an overflow replaces the list's arrays
-            args = (K.Grains(self.R, self.inv_m, self.sq_inv_m, self.inv_I),
-                    K.Motion(self.x, self.v, self.w, self.f, self.tq, self.stiff, self.hw, self.box),
-                    K.NeighbourList(self.start, self.nbj, self.nbs, self.hist, self.xref, self.box_ref,
-                                    self.periodic),
-                    self.prm, self.stats, rec, remaining, record)
+            args = (
+                K.Grains(self.R, self.inv_m, self.sq_inv_m, self.inv_I),
+                K.Motion(self.x, self.v, self.w, self.f, self.tq, self.stiff, self.hw, self.box),
+                K.NeighbourList(self.start, self.nbj, self.nbs, self.hist, self.xref, self.box_ref, self.periodic),
+                self.prm,
+                self.stats,
+                rec,
+                remaining,
+                record,
+            )
             if self.threads > 1:
                 from ._threads import numba_threads
+
                 with numba_threads(self.threads):
                     code = self.kernel(*args, self.blocks)
             else:
@@ -230,7 +254,8 @@ class Engine:
                 continue
             raise FloatingPointError(
                 f"relax: non-finite velocity at step {int(self.stats[K.S_STEPS])} (time step {self.dt_red:.3g} τ); "
-                "lower timestep.fraction or add damping")
+                "lower timestep.fraction or add damping"
+            )
         self.steps = int(self.stats[K.S_STEPS])
 
     # ----------------------------------------------- driver-facing properties
@@ -359,7 +384,7 @@ class Engine:
 
     @property
     def phi(self) -> float:
-        return float(4.0 / 3.0 * math.pi * np.sum(self.R ** 3) / np.prod(self.box))
+        return float(4.0 / 3.0 * math.pi * np.sum(self.R**3) / np.prod(self.box))
 
     def evaluate(self) -> dict:
         """Rebuild the list on wrapped positions, evaluate forces and return the contact table.
@@ -380,9 +405,16 @@ class Engine:
         j = self.nbj[on].astype(np.int64)
         shift = self.nbs[on].astype(np.int32)
         rij = self.x[j] + shift * self.box - self.x[i]
-        return {"i": self.order[i], "j": self.order[j], "shift": shift, "overlap": self.rec_ov[on].copy(),
-                "fn": self.rec_fn[on] * self.force_n, "ft": self.rec_ft[on] * self.force_n,
-                "sliding": self.rec_slide[on].copy(), "rij": rij}
+        return {
+            "i": self.order[i],
+            "j": self.order[j],
+            "shift": shift,
+            "overlap": self.rec_ov[on].copy(),
+            "fn": self.rec_fn[on] * self.force_n,
+            "ft": self.rec_ft[on] * self.force_n,
+            "sliding": self.rec_slide[on].copy(),
+            "rij": rij,
+        }
 
     def wall_table(self) -> dict:
         """Per-grain contacts with the gravity walls at the last :meth:`evaluate` (input order).
@@ -406,8 +438,13 @@ class Engine:
         fn[:, 1, 2] = -r[:, 1, 2]
         ft = np.zeros((self.n, 2, 3))
         ft[:, :, :2] = r[:, :, 3:5]
-        return {"wall_contact": r[:, :, 0] > 0, "wall_overlap": r[:, :, 1].copy(),
-                "wall_fn": fn * self.force_n, "wall_ft": ft * self.force_n, "wall_sliding": r[:, :, 5] > 0}
+        return {
+            "wall_contact": r[:, :, 0] > 0,
+            "wall_overlap": r[:, :, 1].copy(),
+            "wall_fn": fn * self.force_n,
+            "wall_ft": ft * self.force_n,
+            "wall_sliding": r[:, :, 5] > 0,
+        }
 
     def to_input_order(self, arr: np.ndarray) -> np.ndarray:
         """Per-grain array (internal order) -> input order."""
@@ -428,9 +465,22 @@ class Engine:
         last bits (see :meth:`step`).
         """
         m = int(self.start[-1])
-        out = {"x": self.x, "v": self.v, "w": self.w, "box": self.box, "prm": self.prm, "stats": self.stats,
-               "box_ref": self.box_ref, "xref": self.xref, "start": self.start, "nbj": self.nbj[:m],
-               "nbs": self.nbs[:m], "f": self.f, "tq": self.tq, "stiff": self.stiff}
+        out = {
+            "x": self.x,
+            "v": self.v,
+            "w": self.w,
+            "box": self.box,
+            "prm": self.prm,
+            "stats": self.stats,
+            "box_ref": self.box_ref,
+            "xref": self.xref,
+            "start": self.start,
+            "nbj": self.nbj[:m],
+            "nbs": self.nbs[:m],
+            "f": self.f,
+            "tq": self.tq,
+            "stiff": self.stiff,
+        }
         if self.fric:
             out["hist"] = self.hist[:m]
         if self.hw.shape[0]:
@@ -445,8 +495,10 @@ class Engine:
             raise ValueError("checkpoint: written with another friction setting")
         missing = [k for k in ("f", "tq", "stiff") if k not in s]
         if missing:
-            raise ValueError(f"checkpoint: no {', '.join(missing)} (written by an older coordinon version); "
-                             "delete it and run without resume")
+            raise ValueError(
+                f"checkpoint: no {', '.join(missing)} (written by an older coordinon version); "
+                "delete it and run without resume"
+            )
         for name in ("x", "v", "box", "prm", "stats", "box_ref", "xref", "f", "stiff"):
             getattr(self, name)[:] = s[name]
         if self.rot:

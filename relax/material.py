@@ -81,4 +81,4 @@ class Material:
 
     def force_unit_n(self, length_scale_m: float) -> float:
         """The reduced force unit G ℓ², N."""
-        return self.shear_modulus * length_scale_m ** 2
+        return self.shear_modulus * length_scale_m**2

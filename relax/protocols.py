@@ -23,8 +23,9 @@ import numpy as np
 from hardpack.packing import Packing
 
 
-def random_dilute(n: int, phi: float, seed: int, radius: float = 0.5, aspect_z: float = 1.0,
-                  walls: bool = False) -> Packing:
+def random_dilute(
+    n: int, phi: float, seed: int, radius: float = 0.5, aspect_z: float = 1.0, walls: bool = False
+) -> Packing:
     """Non-overlapping random spheres (random sequential addition).
 
     Parameters
@@ -57,7 +58,7 @@ def random_dilute(n: int, phi: float, seed: int, radius: float = 0.5, aspect_z: 
         raise ValueError(f"input.n: need at least 2 grains, got {n}")
     if not (0.0 < phi <= 0.45):
         raise ValueError(f"input.phi: must be in (0, 0.45], got {phi}")
-    vol = n * 4.0 / 3.0 * math.pi * radius ** 3 / phi
+    vol = n * 4.0 / 3.0 * math.pi * radius**3 / phi
     lx = (vol / aspect_z) ** (1.0 / 3.0)
     box = np.array([lx, lx, lx * aspect_z])
     R = np.full(n, float(radius))
@@ -66,13 +67,13 @@ def random_dilute(n: int, phi: float, seed: int, radius: float = 0.5, aspect_z: 
     zlo, zhi = (radius, box[2] - radius) if walls else (0.0, box[2])
     placed = rsa_fill(R, box, periodic, zlo, zhi, int(seed), int(2000 * n + 100000), out)
     if placed < n:
-        raise ValueError(f"input.phi: random sequential addition placed only {placed} of {n} grains at "
-                         f"phi={phi}; use phi <= 0.35")
+        raise ValueError(
+            f"input.phi: random sequential addition placed only {placed} of {n} grains at phi={phi}; use phi <= 0.35"
+        )
     if walls:
         # keep z strictly inside [0, L_z) for the periodic Packing convention
         out[:, 2] = np.clip(out[:, 2], 0.0, np.nextafter(box[2], 0.0))
-    return Packing(out, R, box, info={"start": "random_sequential_addition", "seed": int(seed),
-                                      "phi_init": float(phi)})
+    return Packing(out, R, box, info={"start": "random_sequential_addition", "seed": int(seed), "phi_init": float(phi)})
 
 
 def unjam(positions: np.ndarray, box: np.ndarray, radii: np.ndarray, dphi: float):
@@ -83,7 +84,7 @@ def unjam(positions: np.ndarray, box: np.ndarray, radii: np.ndarray, dphi: float
     positions, box : ndarray
         Scaled by s = (φ / (φ − dφ))^{1/3}.
     """
-    phi = 4.0 / 3.0 * math.pi * float(np.sum(radii ** 3)) / float(np.prod(box))
+    phi = 4.0 / 3.0 * math.pi * float(np.sum(radii**3)) / float(np.prod(box))
     if dphi <= 0:
         return positions.copy(), box.copy()
     if dphi >= phi:

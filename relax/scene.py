@@ -33,29 +33,50 @@ class SceneError(ValueError):
 _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
     "scene": {"name": ("str", ""), "protocol": ("choice:" + "|".join(PROTOCOLS), None)},
     "input": {"packing": ("str", None), "n": ("int", None), "phi": ("float", None), "seed": ("int", 0)},
-    "material": {"shear_modulus": ("pressure", 29e9), "poisson_ratio": ("float", 0.2),
-                 "radius": ("length", 50e-6), "density": ("density", 2500.0)},
-    "effects.hertz": {"damping": ("choice:" + "|".join(NORMAL_DAMPING), "restitution"),
-                      "restitution": ("float", 0.5), "gamma": ("rate", 0.0)},
+    "material": {
+        "shear_modulus": ("pressure", 29e9),
+        "poisson_ratio": ("float", 0.2),
+        "radius": ("length", 50e-6),
+        "density": ("density", 2500.0),
+    },
+    "effects.hertz": {
+        "damping": ("choice:" + "|".join(NORMAL_DAMPING), "restitution"),
+        "restitution": ("float", 0.5),
+        "gamma": ("rate", 0.0),
+    },
     "effects.friction": {"mu": ("float", 0.5), "tangential_damping": ("float", 1.0)},
     "effects.rolling": {"mu_r": ("float", 0.01)},
     "effects.background_damping": {"translational": ("rate", 0.0), "rotational": ("rate", 0.0)},
     "effects.local_damping": {"alpha": ("float", 0.7)},
-    "effects.pressure": {"target": ("pressure", 1e5), "max_inertial_number": ("float", 1e-3),
-                         "gain": ("float", 1.0)},
+    "effects.pressure": {"target": ("pressure", 1e5), "max_inertial_number": ("float", 1e-3), "gain": ("float", 1.0)},
     "effects.gravity": {"g": ("acceleration", 9.81)},
-    "protocol": {"unjam_dphi": ("float", 0.005), "shake": ("float", 0.0), "skin": ("float", 0.1),
-                 # how the servo compresses (relax.compression; issue 13)
-                 "compression": ("choice:servo|hold", "servo"), "fast_inertial_number": ("float", 0.0),
-                 "switch_pressure": ("float", 0.1), "hold_pressure": ("float", 0.5),
-                 "release_pressure": ("float", 0.05), "preload_pressure": ("pressure", 0.0),
-                 "unload_inertial_number": ("float", 1e-4)},
+    "protocol": {
+        "unjam_dphi": ("float", 0.005),
+        "shake": ("float", 0.0),
+        "skin": ("float", 0.1),
+        # how the servo compresses (relax.compression; issue 13)
+        "compression": ("choice:servo|hold", "servo"),
+        "fast_inertial_number": ("float", 0.0),
+        "switch_pressure": ("float", 0.1),
+        "hold_pressure": ("float", 0.5),
+        "release_pressure": ("float", 0.05),
+        "preload_pressure": ("pressure", 0.0),
+        "unload_inertial_number": ("float", 1e-4),
+    },
     "timestep": {"fraction": ("float", 0.5)},
-    "stop": {"force_tol": ("float", 1e-3), "ke_tol": ("float", 1e-8), "pressure_tol": ("float", 0.01),
-             "max_steps": ("int", 5_000_000), "max_wall_time": ("time", 3600.0),
-             "min_steps": ("int", 1000)},
-    "output": {"rattler_min_contacts": ("int_or_auto", "auto"), "checkpoint_interval": ("time", 10.0),
-               "progress_interval": ("time", 2.0)},
+    "stop": {
+        "force_tol": ("float", 1e-3),
+        "ke_tol": ("float", 1e-8),
+        "pressure_tol": ("float", 0.01),
+        "max_steps": ("int", 5_000_000),
+        "max_wall_time": ("time", 3600.0),
+        "min_steps": ("int", 1000),
+    },
+    "output": {
+        "rattler_min_contacts": ("int_or_auto", "auto"),
+        "checkpoint_interval": ("time", 10.0),
+        "progress_interval": ("time", 2.0),
+    },
 }
 
 # Ranges: key -> (low, high, low_inclusive, high_inclusive, explanation)
@@ -77,13 +98,23 @@ _RANGES = {
     "effects.pressure.gain": (0.0, math.inf, False, False, ""),
     "effects.gravity.g": (0.0, math.inf, True, False, ""),
     "input.n": (2, math.inf, True, False, ""),
-    "input.phi": (0.0, 0.45, False, True, "random sequential addition reaches φ ≈ 0.38 at most; "
-                  "use φ ≤ 0.35 for a quick start"),
+    "input.phi": (
+        0.0,
+        0.45,
+        False,
+        True,
+        "random sequential addition reaches φ ≈ 0.38 at most; use φ ≤ 0.35 for a quick start",
+    ),
     "protocol.unjam_dphi": (0.0, 0.2, True, True, ""),
     "protocol.shake": (0.0, 10.0, True, True, "rms start velocity in units of sqrt(P_target / density)"),
     "protocol.skin": (0.01, 1.0, True, True, "neighbour-list skin in mean diameters"),
-    "protocol.fast_inertial_number": (0.0, 1.0, True, True, "0 = off (effects.pressure.max_inertial_number "
-                                                             "all the way)"),
+    "protocol.fast_inertial_number": (
+        0.0,
+        1.0,
+        True,
+        True,
+        "0 = off (effects.pressure.max_inertial_number all the way)",
+    ),
     "protocol.switch_pressure": (0.0, 1.0, True, True, "fraction of the target pressure"),
     "protocol.hold_pressure": (0.0, 10.0, False, True, "fraction of the target pressure"),
     "protocol.release_pressure": (0.0, 1.0, True, False, "fraction of the target pressure"),
@@ -142,7 +173,7 @@ class Scene:
 
     # ----------------------------------------------------------- construction
     @classmethod
-    def from_toml(cls, path) -> "Scene":
+    def from_toml(cls, path) -> Scene:
         """Read and validate a scene file, given by path or by built-in name (``"rcp-line"``).
 
         Raises
@@ -158,8 +189,10 @@ class Scene:
         try:
             text = path.read_text(encoding="utf-8")
         except UnicodeDecodeError as exc:
-            raise SceneError(f"{path}: not a scene file: byte {exc.start} is not UTF-8 text (a binary file?); "
-                             "a scene is a TOML text file, see docs/scene-format.md") from None
+            raise SceneError(
+                f"{path}: not a scene file: byte {exc.start} is not UTF-8 text (a binary file?); "
+                "a scene is a TOML text file, see docs/scene-format.md"
+            ) from None
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
@@ -167,7 +200,7 @@ class Scene:
         return cls.from_dict(data, path=str(path), text=text)
 
     @classmethod
-    def from_dict(cls, data: dict, path: str | None = None, text: str = "") -> "Scene":
+    def from_dict(cls, data: dict, path: str | None = None, text: str = "") -> Scene:
         """Validate a parsed scene mapping (as from :func:`tomllib.loads`)."""
         where = path or "<scene>"
 
@@ -214,34 +247,57 @@ class Scene:
         if protocol in ("rcp", "relax") and not has_file:
             fail("input.packing", f"protocol {protocol!r} needs an input packing file", "a path to a .h5 packing")
         if has_random and (flat.get("input.n") is None or flat.get("input.phi") is None):
-            fail("input.n" if flat.get("input.n") is None else "input.phi",
-                 "a random start needs both n and phi")
+            fail("input.n" if flat.get("input.n") is None else "input.phi", "a random start needs both n and phi")
         if protocol in ("rlp", "settle") and not (has_file or has_random):
             fail("input.n", f"protocol {protocol!r} needs a packing file or a random start (n, phi, seed)")
         if "gravity" in effects and "pressure" in effects:
-            fail("effects.pressure", "gravity with walls and the pressure servo cannot be combined",
-                 "one of [effects.gravity] or [effects.pressure]")
+            fail(
+                "effects.pressure",
+                "gravity with walls and the pressure servo cannot be combined",
+                "one of [effects.gravity] or [effects.pressure]",
+            )
         if protocol in ("rcp", "rlp") and "pressure" not in effects:
             fail("effects.pressure", f"protocol {protocol!r} needs the pressure servo", "[effects.pressure]")
-        if "effects.hertz.damping" in flat and flat["effects.hertz.damping"] == "viscous" \
-                and flat["effects.hertz.gamma"] <= 0:
+        if (
+            "effects.hertz.damping" in flat
+            and flat["effects.hertz.damping"] == "viscous"
+            and flat["effects.hertz.gamma"] <= 0
+        ):
             fail("effects.hertz.gamma", "damping = 'viscous' needs gamma > 0", "a rate such as '1e6 1/s'")
-        if not ({"background_damping", "local_damping"} & effects) and flat["effects.hertz.damping"] == "none" \
-                and protocol != "relax":
-            fail("effects.hertz.damping", "a relaxation with no damping at all never reaches static equilibrium",
-                 "restitution, tsuji, viscous, or declare [effects.background_damping]/[effects.local_damping]")
+        if (
+            not ({"background_damping", "local_damping"} & effects)
+            and flat["effects.hertz.damping"] == "none"
+            and protocol != "relax"
+        ):
+            fail(
+                "effects.hertz.damping",
+                "a relaxation with no damping at all never reaches static equilibrium",
+                "restitution, tsuji, viscous, or declare [effects.background_damping]/[effects.local_damping]",
+            )
         if "friction" in effects and flat["effects.friction.mu"] == 0.0:
             effects.discard("friction")
         _check_plausible_material(flat, data.get("material"), fail, where, text)
-        material = Material(flat["material.shear_modulus"], flat["material.poisson_ratio"],
-                            flat["material.radius"], flat["material.density"])
+        material = Material(
+            flat["material.shear_modulus"],
+            flat["material.poisson_ratio"],
+            flat["material.radius"],
+            flat["material.density"],
+        )
         inp = flat.get("input.packing")
         if inp is not None and path is not None:
             inp = str((Path(path).parent / inp).resolve())
-        return cls(name=flat["scene.name"] or (Path(path).stem if path else "scene"), protocol=protocol,
-                   material=material, effects=frozenset(effects), params=flat, path=path,
-                   input_packing=inp, n=flat.get("input.n"), phi_init=flat.get("input.phi"),
-                   seed=int(flat.get("input.seed") or 0))
+        return cls(
+            name=flat["scene.name"] or (Path(path).stem if path else "scene"),
+            protocol=protocol,
+            material=material,
+            effects=frozenset(effects),
+            params=flat,
+            path=path,
+            input_packing=inp,
+            n=flat.get("input.n"),
+            phi_init=flat.get("input.phi"),
+            seed=int(flat.get("input.seed") or 0),
+        )
 
     @staticmethod
     def _section(section: str, table: dict, fail) -> dict:
@@ -272,7 +328,7 @@ class Scene:
         """Friction coefficient (0 when the friction effect is absent)."""
         return float(self.params.get("effects.friction.mu", 0.0)) if "friction" in self.effects else 0.0
 
-    def with_mu(self, mu: float) -> "Scene":
+    def with_mu(self, mu: float) -> Scene:
         """The same scene at friction coefficient μ (μ = 0 removes the friction effect).
 
         Raises
@@ -294,7 +350,7 @@ class Scene:
             params.setdefault("effects.friction.tangential_damping", 1.0)
         return dataclasses.replace(self, effects=frozenset(effects), params=params)
 
-    def with_params(self, **changes) -> "Scene":
+    def with_params(self, **changes) -> Scene:
         """A copy with ``params`` entries replaced; keys use ``__`` for dots (``stop__force_tol=1e-4``)."""
         params = dict(self.params)
         for k, v in changes.items():
@@ -304,7 +360,7 @@ class Scene:
             params[dotted] = v
         return dataclasses.replace(self, params=params)
 
-    def with_input(self, packing_path) -> "Scene":
+    def with_input(self, packing_path) -> Scene:
         """The same scene starting from another packing file."""
         return dataclasses.replace(self, input_packing=str(Path(packing_path).resolve()), n=None, phi_init=None)
 
@@ -348,12 +404,17 @@ def _check_plausible_material(flat: dict, raw, fail, where: str, text: str) -> N
         if v is None or lo <= v <= hi:
             continue
         key = dotted.split(".")[1]
-        problem = (f"{v:g} {unit} is far outside the range of granular materials [{lo:g}, {hi:g}] {unit}")
-        if not isinstance(raw.get(key), str):   # a bare number, i.e. SI: probably a unit forgotten
+        problem = f"{v:g} {unit} is far outside the range of granular materials [{lo:g}, {hi:g}] {unit}"
+        if not isinstance(raw.get(key), str):  # a bare number, i.e. SI: probably a unit forgotten
             fail(dotted, problem + f" (a bare number is in {unit}); write the unit, e.g. {key} = {example}")
         line = _find_line(text, dotted) if text else None
-        warnings.warn(f"{where}:{line}: {dotted}: {problem}; check the unit" if line else
-                      f"{where}: {dotted}: {problem}; check the unit", SceneWarning, stacklevel=4)
+        warnings.warn(
+            f"{where}:{line}: {dotted}: {problem}; check the unit"
+            if line
+            else f"{where}: {dotted}: {problem}; check the unit",
+            SceneWarning,
+            stacklevel=4,
+        )
 
 
 def _convert(value, kind: str):

@@ -73,11 +73,16 @@ class StopRule:
     @classmethod
     def from_params(cls, params: dict) -> StopRule:
         """The rule of a scene's parameters (``Scene.params``, SI)."""
-        return cls(force_tol=float(params["stop.force_tol"]), ke_tol=float(params["stop.ke_tol"]),
-                   pressure_tol=float(params["stop.pressure_tol"]), min_steps=int(params["stop.min_steps"]),
-                   max_steps=int(params["stop.max_steps"]), max_wall_time=float(params["stop.max_wall_time"]),
-                   checkpoint_interval=float(params["output.checkpoint_interval"]),
-                   progress_interval=float(params["output.progress_interval"]))
+        return cls(
+            force_tol=float(params["stop.force_tol"]),
+            ke_tol=float(params["stop.ke_tol"]),
+            pressure_tol=float(params["stop.pressure_tol"]),
+            min_steps=int(params["stop.min_steps"]),
+            max_steps=int(params["stop.max_steps"]),
+            max_wall_time=float(params["stop.max_wall_time"]),
+            checkpoint_interval=float(params["output.checkpoint_interval"]),
+            progress_interval=float(params["output.progress_interval"]),
+        )
 
 
 @dataclass
@@ -177,9 +182,17 @@ class RelaxState:
 
     def header(self) -> dict:
         """The checkpoint's JSON header (scalars; ``wall_time_s`` as of now)."""
-        return {"fingerprint": self.fingerprint, "input_digest": self.input_digest, "chunk_steps": CHUNK_STEPS,
-                "scene": self.scene.path, "mu": self.mu, "n": self.n, "steps": self.engine.steps,
-                "compression": self.compression.state(), "wall_time_s": self.wall_time_s}
+        return {
+            "fingerprint": self.fingerprint,
+            "input_digest": self.input_digest,
+            "chunk_steps": CHUNK_STEPS,
+            "scene": self.scene.path,
+            "mu": self.mu,
+            "n": self.n,
+            "steps": self.engine.steps,
+            "compression": self.compression.state(),
+            "wall_time_s": self.wall_time_s,
+        }
 
 
 def _say(msg: str, progress: bool) -> None:
@@ -191,15 +204,20 @@ def _validate_packing(packing: Packing, skin_rel: float) -> None:
     for name, arr in (("positions", packing.positions), ("radii", packing.radii), ("box", packing.box)):
         if not np.all(np.isfinite(arr)):
             bad = np.flatnonzero(~np.isfinite(np.asarray(arr).reshape(len(arr), -1)).all(axis=1))
-            raise ValueError(f"input packing: {name} contains NaN or inf (first at index {int(bad[0])}); "
-                             "fix or remove those grains before relaxing")
+            raise ValueError(
+                f"input packing: {name} contains NaN or inf (first at index {int(bad[0])}); "
+                "fix or remove those grains before relaxing"
+            )
     if np.any(packing.radii <= 0):
         raise ValueError("input packing: radii must be > 0")
     cut = 2.0 * float(packing.radii.max()) * (1.0 + skin_rel) + 2.0 * skin_rel * float(packing.radii.mean())
     if packing.box.min() <= 2.0 * cut:
-        raise ValueError(f"input packing: the smallest box length {packing.box.min():.4g} must exceed twice the "
-                         f"neighbour cutoff {cut:.4g} (2 R_max + skin); use more grains or a smaller protocol.skin")
+        raise ValueError(
+            f"input packing: the smallest box length {packing.box.min():.4g} must exceed twice the "
+            f"neighbour cutoff {cut:.4g} (2 R_max + skin); use more grains or a smaller protocol.skin"
+        )
     from hardpack.neighbors import check_overlaps
+
     check_overlaps(packing.positions, packing.radii, packing.box, what="input packing")  # > 10 % refused
 
 
@@ -210,6 +228,7 @@ def _input(scene: Scene, packing, source: str | None) -> tuple[Packing, str]:
         packing = starting_packing(scene)
     elif not isinstance(packing, Packing):
         from hardpack import read
+
         source = source or str(packing)
         packing = read(packing)
     source = source or "input packing"
@@ -217,14 +236,15 @@ def _input(scene: Scene, packing, source: str | None) -> tuple[Packing, str]:
         raise ValueError(f"{source}: the packing has no grains (N = 0); nothing to relax")
     try:
         _validate_packing(packing, float(scene.params.get("protocol.skin", 0.1)))
-    except ValueError as exc:   # name the file: "input packing: ..." -> "<file>: ..."
+    except ValueError as exc:  # name the file: "input packing: ..." -> "<file>: ..."
         msg = str(exc)
         raise ValueError(f"{source}: {msg.removeprefix('input packing: ')}") from None
     return packing, source
 
 
-def init(scene, packing=None, *, mu: float | None = None, threads: int | None = None,
-         source: str | None = None) -> RelaxState:
+def init(
+    scene, packing=None, *, mu: float | None = None, threads: int | None = None, source: str | None = None
+) -> RelaxState:
     """Set up a relaxation: read and check the input, build the engine, at step 0.
 
     Parameters
@@ -266,8 +286,18 @@ def init(scene, packing=None, *, mu: float | None = None, threads: int | None = 
     positions, box = packing.positions.copy(), packing.box.copy()
     if scene.protocol == "rcp":
         positions, box = unjam(positions, box, packing.radii, float(params["protocol.unjam_dphi"]))
-    engine = Engine(positions, packing.radii, box, scene.effects, params, mat, length_scale, scene.mu, sort=True,
-                    threads=resolve_threads(threads, packing.n))
+    engine = Engine(
+        positions,
+        packing.radii,
+        box,
+        scene.effects,
+        params,
+        mat,
+        length_scale,
+        scene.mu,
+        sort=True,
+        threads=resolve_threads(threads, packing.n),
+    )
     shake = float(params.get("protocol.shake", 0.0))
     if shake > 0 and engine.servo:
         # RCP-line unjamming: random velocities, rms shake * sqrt(P_target / rho) per component
@@ -277,13 +307,27 @@ def init(scene, packing=None, *, mu: float | None = None, threads: int | None = 
     stop = StopRule.from_params(params)
     dbar = 2.0 * float(engine.R.mean())
     digest = packing_digest(packing.positions, packing.radii, packing.box)
-    fp = fingerprint({k: v for k, v in params.items() if not k.startswith(_FP_EXCLUDE)}, scene.mu, engine.n,
-                     inputs=f"{digest}|chunk={CHUNK_STEPS}")
-    return RelaxState(scene=scene, packing=packing, source=source, engine=engine,
-                      compression=Compression(scene, engine, dbar, stop.pressure_tol), stop=stop,
-                      length_scale_m=length_scale, phi_input=packing.packing_fraction,
-                      phi_max=max(PHI_MAX, engine.phi + 0.02),  # from the start state, the same on resume
-                      dbar=dbar, input_digest=digest, fingerprint=fp, wall_time_s=time.perf_counter() - t0)
+    fp = fingerprint(
+        {k: v for k, v in params.items() if not k.startswith(_FP_EXCLUDE)},
+        scene.mu,
+        engine.n,
+        inputs=f"{digest}|chunk={CHUNK_STEPS}",
+    )
+    return RelaxState(
+        scene=scene,
+        packing=packing,
+        source=source,
+        engine=engine,
+        compression=Compression(scene, engine, dbar, stop.pressure_tol),
+        stop=stop,
+        length_scale_m=length_scale,
+        phi_input=packing.packing_fraction,
+        phi_max=max(PHI_MAX, engine.phi + 0.02),  # from the start state, the same on resume
+        dbar=dbar,
+        input_digest=digest,
+        fingerprint=fp,
+        wall_time_s=time.perf_counter() - t0,
+    )
 
 
 def load_checkpoint(state: RelaxState, checkpoint, *, progress: bool = False) -> RelaxState:
@@ -313,12 +357,16 @@ def load_checkpoint(state: RelaxState, checkpoint, *, progress: bool = False) ->
     arrays, header = read_checkpoint(checkpoint)
     digest, fp = state.input_digest, state.fingerprint
     if header.get("input_digest") not in (None, digest):
-        raise ValueError(f"{checkpoint}: checkpoint was made from another input packing (digest "
-                         f"{header.get('input_digest')} != {digest} of this input); resume with the input "
-                         "it was made from, or delete it / drop --resume to start afresh")
+        raise ValueError(
+            f"{checkpoint}: checkpoint was made from another input packing (digest "
+            f"{header.get('input_digest')} != {digest} of this input); resume with the input "
+            "it was made from, or delete it / drop --resume to start afresh"
+        )
     if header.get("fingerprint") != fp:
-        raise ValueError(f"{checkpoint}: checkpoint was written for another scene, μ, N or coordinon version "
-                         f"(fingerprint {header.get('fingerprint')} != {fp}); delete it or drop --resume")
+        raise ValueError(
+            f"{checkpoint}: checkpoint was written for another scene, μ, N or coordinon version "
+            f"(fingerprint {header.get('fingerprint')} != {fp}); delete it or drop --resume"
+        )
     try:
         state.engine.load_state(arrays)
     except (KeyError, ValueError) as exc:
@@ -356,7 +404,7 @@ def to_packing(state: RelaxState) -> Packing:
     table = engine.evaluate()
     k = scene.rattler_min_contacts(mu)
     Z, rattler, z_mech = mechanical_coordination(n, table["i"], table["j"], k)
-    vol_m3 = float(np.prod(engine.box)) * length_scale ** 3
+    vol_m3 = float(np.prod(engine.box)) * length_scale**3
     stress = stress_tensor(table["rij"] * length_scale, table["fn"], table["ft"], vol_m3)
     back = engine.to_input_order
     force_res = back(engine.f * engine.force_n)
@@ -364,25 +412,41 @@ def to_packing(state: RelaxState) -> Packing:
     info = {}
     for key, value in state.packing.info.items():
         info[key if key.startswith("input_") else f"input_{key}"] = value
-    info.update({
-        "stage": "relax", "scene": str(scene.path) if scene.path else scene.name, "scene_name": scene.name,
-        "protocol": scene.protocol, "mu": float(mu), "effects": sorted(engine.effects if mu > 0 else
-                                                                      set(engine.effects) - {"friction"}),
-        "Z": float(Z), "n_rattlers": int(rattler.sum()),
-        "rattler_rule": f"iterative: fewer than {k} force-carrying contacts with non-rattlers",
-        "rattler_min_contacts": int(k),
-        "pressure": float(np.trace(stress) / 3.0), "stress": stress,
-        "target_pressure": float(scene.params.get("effects.pressure.target", float("nan"))),
-        "converged": bool(state.converged), "stop_reason": state.stop_reason, "steps": int(engine.steps),
-        "wall_time_s": float(state.wall_time_s), "threads": int(engine.threads),
-        "ke_per_grain": float(ke * engine.energy_j), "max_unbalanced_force_ratio": float(fr),
-        "length_scale_m": float(length_scale), "time_unit_s": float(engine.tau_s),
-        "simulated_time_s": float(engine.time_red * engine.tau_s),
-        "phi": float(engine.phi), "phi_input": float(state.phi_input), "n_contacts": int(table["i"].shape[0]),
-        "sliding_fraction": float(table["sliding"].mean()) if table["i"].shape[0] else 0.0,
-        "shear_modulus_pa": scene.material.shear_modulus, "poisson_ratio": scene.material.poisson_ratio,
-        "density_kg_m3": scene.material.density, "grain_radius_m": scene.material.radius,
-    })
+    info.update(
+        {
+            "stage": "relax",
+            "scene": str(scene.path) if scene.path else scene.name,
+            "scene_name": scene.name,
+            "protocol": scene.protocol,
+            "mu": float(mu),
+            "effects": sorted(engine.effects if mu > 0 else set(engine.effects) - {"friction"}),
+            "Z": float(Z),
+            "n_rattlers": int(rattler.sum()),
+            "rattler_rule": f"iterative: fewer than {k} force-carrying contacts with non-rattlers",
+            "rattler_min_contacts": int(k),
+            "pressure": float(np.trace(stress) / 3.0),
+            "stress": stress,
+            "target_pressure": float(scene.params.get("effects.pressure.target", float("nan"))),
+            "converged": bool(state.converged),
+            "stop_reason": state.stop_reason,
+            "steps": int(engine.steps),
+            "wall_time_s": float(state.wall_time_s),
+            "threads": int(engine.threads),
+            "ke_per_grain": float(ke * engine.energy_j),
+            "max_unbalanced_force_ratio": float(fr),
+            "length_scale_m": float(length_scale),
+            "time_unit_s": float(engine.tau_s),
+            "simulated_time_s": float(engine.time_red * engine.tau_s),
+            "phi": float(engine.phi),
+            "phi_input": float(state.phi_input),
+            "n_contacts": int(table["i"].shape[0]),
+            "sliding_fraction": float(table["sliding"].mean()) if table["i"].shape[0] else 0.0,
+            "shear_modulus_pa": scene.material.shear_modulus,
+            "poisson_ratio": scene.material.poisson_ratio,
+            "density_kg_m3": scene.material.density,
+            "grain_radius_m": scene.material.radius,
+        }
+    )
     contacts = {key: table[key] for key in ("i", "j", "shift", "overlap", "fn", "ft", "sliding")}
     pdata = {"rattler": rattler, "force_residual": force_res, "torque_residual": torque_res, "z_mech": z_mech}
     if engine.grav:  # floor and lid contacts, per grain (the contact table holds grain pairs only)
@@ -393,8 +457,18 @@ def to_packing(state: RelaxState) -> Packing:
     if engine.grav:
         pos[:, 2] = np.clip(pos[:, 2], 0.0, np.nextafter(engine.box[2], 0.0))
     vel = back(engine.v) * (1.0 / engine.tau_s)
-    return Packing(pos, back(engine.R), engine.box, velocities=vel, info=info, particle_data=pdata,
-                   contacts=contacts, contacts_attrs={"mu": float(mu), "force_unit": "N",
-                                                      "overlap_unit": "input length unit",
-                                                      "convention": "fn, ft: force on j from i; "
-                                                                    "x_j + shift*L - x_i = r_ij"})
+    return Packing(
+        pos,
+        back(engine.R),
+        engine.box,
+        velocities=vel,
+        info=info,
+        particle_data=pdata,
+        contacts=contacts,
+        contacts_attrs={
+            "mu": float(mu),
+            "force_unit": "N",
+            "overlap_unit": "input length unit",
+            "convention": "fn, ft: force on j from i; x_j + shift*L - x_i = r_ij",
+        },
+    )

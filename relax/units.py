@@ -20,8 +20,7 @@ UNITS: dict[str, dict[str, float]] = {
     "acceleration": {"m/s^2": 1.0, "m/s2": 1.0},
 }
 
-SI_NAME = {"pressure": "Pa", "length": "m", "density": "kg/m^3", "time": "s", "rate": "1/s",
-           "acceleration": "m/s^2"}
+SI_NAME = {"pressure": "Pa", "length": "m", "density": "kg/m^3", "time": "s", "rate": "1/s", "acceleration": "m/s^2"}
 
 
 def parse_quantity(value, kind: str) -> float:
@@ -48,8 +47,10 @@ def parse_quantity(value, kind: str) -> float:
     """
     allowed = ", ".join(UNITS[kind])
     if isinstance(value, bool):
-        raise TypeError(f"expected a {kind} (a number in {SI_NAME[kind]} or a string like "
-                        f"'1 {next(iter(UNITS[kind]))}'), got a boolean")
+        raise TypeError(
+            f"expected a {kind} (a number in {SI_NAME[kind]} or a string like "
+            f"'1 {next(iter(UNITS[kind]))}'), got a boolean"
+        )
     if isinstance(value, (int, float)):
         out = float(value)
     elif isinstance(value, str):
@@ -65,8 +66,9 @@ def parse_quantity(value, kind: str) -> float:
             raise ValueError(f"unit {unit!r} is not a {kind} unit; allowed units: {allowed}")
         out = number * UNITS[kind][unit]
     else:
-        raise TypeError(f"expected a {kind} (number in {SI_NAME[kind]} or string with unit), "
-                        f"got {type(value).__name__}")
+        raise TypeError(
+            f"expected a {kind} (number in {SI_NAME[kind]} or string with unit), got {type(value).__name__}"
+        )
     if not math.isfinite(out):
         raise ValueError(f"must be finite, got {value!r}")
     return out

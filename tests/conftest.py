@@ -21,8 +21,10 @@ def rng():
 def validation_dir():
     """``tests/data``: vendored third-party packings (see each folder's README.md)."""
     if not (VALIDATION / "packing-generation-n10000" / "packing.xyzd").is_file():
-        pytest.fail(f"{VALIDATION}/packing-generation-n10000 is missing: it is part of the repository "
-                    "(git checkout the tests/data folder)")
+        pytest.fail(
+            f"{VALIDATION}/packing-generation-n10000 is missing: it is part of the repository "
+            "(git checkout the tests/data folder)"
+        )
     return VALIDATION
 
 

@@ -14,8 +14,13 @@ GSTAR = MAT.effective_shear_reduced
 
 def params(**kw):
     """Scene-style parameter dict (SI) with no damping unless asked."""
-    p = {"effects.hertz.damping": "none", "effects.hertz.restitution": 0.5, "timestep.fraction": 0.2,
-         "protocol.skin": 0.1, "effects.friction.tangential_damping": 1.0}
+    p = {
+        "effects.hertz.damping": "none",
+        "effects.hertz.restitution": 0.5,
+        "timestep.fraction": 0.2,
+        "protocol.skin": 0.1,
+        "effects.friction.tangential_damping": 1.0,
+    }
     p.update({k.replace("__", "."): v for k, v in kw.items()})
     return p
 
@@ -24,14 +29,15 @@ def engine(positions, radii, box, effects=("hertz",), mu=0.0, **kw):
     eff = frozenset(effects) | {"hertz"}
     if mu > 0:
         eff = eff | {"friction"}
-    return Engine(np.asarray(positions, float), np.asarray(radii, float), np.asarray(box, float), eff,
-                  params(**kw), MAT, 1e-4, mu)
+    return Engine(
+        np.asarray(positions, float), np.asarray(radii, float), np.asarray(box, float), eff, params(**kw), MAT, 1e-4, mu
+    )
 
 
 def hertz_force(delta, r1=0.5, r2=0.5):
     """Closed-form Hertz force (reduced units): (4/3) E* sqrt(R*) delta^(3/2)."""
     rstar = r1 * r2 / (r1 + r2)
-    return 4.0 / 3.0 * ESTAR * math.sqrt(rstar) * delta ** 1.5
+    return 4.0 / 3.0 * ESTAR * math.sqrt(rstar) * delta**1.5
 
 
 def elastic_energy(eng):
@@ -48,8 +54,14 @@ def binary_restitution(damping, e_in, v, max_steps=400000):
     rebound speed over ``v`` once they have touched and separated again.
     """
     pos = [[5.0, 5.0, 5.0], [5.0, 5.0, 6.0 + 1e-9]]
-    e = engine(pos, [0.5, 0.5], [10.0] * 3, timestep__fraction=0.02, effects__hertz__damping=damping,
-               effects__hertz__restitution=e_in)
+    e = engine(
+        pos,
+        [0.5, 0.5],
+        [10.0] * 3,
+        timestep__fraction=0.02,
+        effects__hertz__damping=damping,
+        effects__hertz__restitution=e_in,
+    )
     e.v[0] = [0, 0, v / 2]
     e.v[1] = [0, 0, -v / 2]
     touched = False

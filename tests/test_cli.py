@@ -5,11 +5,11 @@ import subprocess
 import sys
 
 import numpy as np
+from helpers import fcc
 
 import hardpack
 from hardpack import Packing
 from hardpack.cli import main
-from helpers import fcc
 
 
 def _fcc(cells=4):
@@ -23,8 +23,8 @@ def test_info_reports_phi_and_contacts(tmp_path, capsys):
     assert main(["info", str(path), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["N"] == 256
-    assert abs(d["phi"] - np.pi / (3 * np.sqrt(2))) < 1e-12     # FCC close packing, 0.74048
-    assert abs(d["Z_gap1e-9"] - 12.0) < 1e-12                   # every sphere touches 12
+    assert abs(d["phi"] - np.pi / (3 * np.sqrt(2))) < 1e-12  # FCC close packing, 0.74048
+    assert abs(d["Z_gap1e-9"] - 12.0) < 1e-12  # every sphere touches 12
     assert d["rattlers_gap1e-9"] == 0
 
 
@@ -58,20 +58,21 @@ def test_info_into_a_closed_pipe_exits_quietly(tmp_path):
     """`coordinon info ... | head -1`: the reader closes the pipe; no BrokenPipeError traceback."""
     src = tmp_path / "fcc.h5"
     _fcc().write(src)
-    p = subprocess.Popen([sys.executable, "-m", "hardpack", "info", *[str(src)] * 100],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "hardpack", "info", *[str(src)] * 100], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
     p.stdout.readline()
-    p.stdout.close()                                     # what `head -1` does after its line
+    p.stdout.close()  # what `head -1` does after its line
     err = p.stderr.read().decode()
     p.wait(timeout=120)
     assert "Traceback" not in err and "BrokenPipe" not in err, err
-    assert p.returncode == 141                           # 128 + SIGPIPE, as for cat or grep
+    assert p.returncode == 141  # 128 + SIGPIPE, as for cat or grep
 
 
 def test_export_refuses_overlapping_input_and_unwritable_output(tmp_path, capsys):
     pk = _fcc()
     pos = pk.positions.copy()
-    pos[1] = pos[0] + [0.3, 0.0, 0.0]                    # centres 0.3 apart, diameters 1: 70 % overlap
+    pos[1] = pos[0] + [0.3, 0.0, 0.0]  # centres 0.3 apart, diameters 1: 70 % overlap
     src = tmp_path / "over.h5"
     Packing(pos, pk.radii, pk.box).write(src)
     assert main(["export", str(src), "-o", str(tmp_path / "over.data")]) == 2

@@ -26,13 +26,17 @@ def imported_modules(tree: ast.AST, module: str) -> list[tuple[int, str]]:
             out += [(node.lineno, a.name) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = package[:len(package) - node.level]
+                base = package[: len(package) - node.level]
                 name = ".".join(base + ([node.module] if node.module else []))
             else:
                 name = node.module
             out.append((node.lineno, name))
-        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant) \
-                and isinstance(node.args[0].value, str):
+        elif (
+            isinstance(node, ast.Call)
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
             f = node.func
             called = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
             if called in ("import_module", "__import__"):
@@ -62,7 +66,7 @@ def test_no_import_of_a_later_layer(package):
 
 def test_the_check_sees_every_kind_of_import():
     """The scanner itself: function-level, relative, conditional and importlib imports are all found."""
-    text = '''
+    text = """
 import relax.scene
 from compare import analyze
 def f():
@@ -75,7 +79,14 @@ try:
 except ImportError:
     pass
 from . import box
-'''
+"""
     names = {name for _, name in imported_modules(ast.parse(text), "hardpack.sub.mod")}
-    assert {"relax.scene", "compare", "relax.driver", "compare.report", "relax", "hardpack.compare",
-            "hardpack.sub"} <= names
+    assert {
+        "relax.scene",
+        "compare",
+        "relax.driver",
+        "compare.report",
+        "relax",
+        "hardpack.compare",
+        "hardpack.sub",
+    } <= names

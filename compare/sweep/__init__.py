@@ -28,16 +28,60 @@ when a sweep runs.
 """
 
 from .cluster import WORKER_ENV
-from .config import (DEFAULT_MU_INF, DEFAULT_RUNNER, KINDS, PROTOCOLS, SweepConfig, SweepFileError, load_sweep,
-                     mu_label, parse_sweep, resolve_runner)
+from .config import (
+    DEFAULT_MU_INF,
+    DEFAULT_RUNNER,
+    KINDS,
+    PROTOCOLS,
+    SweepConfig,
+    SweepFileError,
+    load_sweep,
+    mu_label,
+    parse_sweep,
+    resolve_runner,
+)
 from .engine import SweepResult, run_sweep
-from .index import (INDEX_COLUMNS, INDEX_NAME, LOCK_NAME, PACKINGS_DIR, SUMMARY_NAME, inspect_run, read_index,
-                    run_path, write_index)
+from .index import (
+    INDEX_COLUMNS,
+    INDEX_NAME,
+    LOCK_NAME,
+    PACKINGS_DIR,
+    SUMMARY_NAME,
+    inspect_run,
+    read_index,
+    run_path,
+    write_index,
+)
 from .plan import RunSpec, expand_runs
 from .runs import copy_packing, default_analyzer, execute_run, pipeline_runner
 
-__all__ = ["DEFAULT_MU_INF", "DEFAULT_RUNNER", "INDEX_COLUMNS", "INDEX_NAME", "KINDS", "LOCK_NAME", "PACKINGS_DIR",
-           "PROTOCOLS", "SUMMARY_NAME", "WORKER_ENV", "RunSpec", "SweepConfig", "SweepFileError", "SweepResult",
-           "copy_packing", "default_analyzer", "execute_run", "expand_runs", "inspect_run", "load_sweep",
-           "mu_label", "parse_sweep", "pipeline_runner", "read_index", "resolve_runner", "run_path", "run_sweep",
-           "write_index"]
+__all__ = [
+    "DEFAULT_MU_INF",
+    "DEFAULT_RUNNER",
+    "INDEX_COLUMNS",
+    "INDEX_NAME",
+    "KINDS",
+    "LOCK_NAME",
+    "PACKINGS_DIR",
+    "PROTOCOLS",
+    "SUMMARY_NAME",
+    "WORKER_ENV",
+    "RunSpec",
+    "SweepConfig",
+    "SweepFileError",
+    "SweepResult",
+    "copy_packing",
+    "default_analyzer",
+    "execute_run",
+    "expand_runs",
+    "inspect_run",
+    "load_sweep",
+    "mu_label",
+    "parse_sweep",
+    "pipeline_runner",
+    "read_index",
+    "resolve_runner",
+    "run_path",
+    "run_sweep",
+    "write_index",
+]

@@ -24,40 +24,69 @@ def _cmd_sweep(args) -> int:
     # SIGTERM (kill, SLURM at walltime) ends the sweep like Ctrl-C: futures cancelled, index written.
     old = signal.signal(signal.SIGTERM, _interrupt)
     try:
-        result = run_sweep(config, outdir=args.output, resume=args.resume, scheduler=args.scheduler,
-                           workers=args.workers, report=False if args.no_report else None,
-                           progress=not args.quiet)
+        result = run_sweep(
+            config,
+            outdir=args.output,
+            resume=args.resume,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            report=False if args.no_report else None,
+            progress=not args.quiet,
+        )
     except KeyboardInterrupt:
         outdir = args.output if args.output is not None else config.output
         again = ["coordinon", "sweep", str(args.sweep_file)] + (["-o", str(args.output)] if args.output else [])
-        print(f"coordinon sweep: interrupted; the runs finished so far are kept in {outdir} and the index is "
-              f"written; continue with: {shlex.join(again + ['--resume'])}", file=sys.stderr)
+        print(
+            f"coordinon sweep: interrupted; the runs finished so far are kept in {outdir} and the index is "
+            f"written; continue with: {shlex.join(again + ['--resume'])}",
+            file=sys.stderr,
+        )
         return 130
     finally:
         signal.signal(signal.SIGTERM, old)
     unconverged = sum(r["status"] == "unconverged" for r in result.rows)
-    print(f"sweep {config.name}: {len(result.done)}/{len(result.rows)} runs finished "
-          f"({unconverged} unconverged), {len(result.failed)} failed; index {result.index_path}"
-          + (f"; report {result.report}" if result.report else ""))
+    print(
+        f"sweep {config.name}: {len(result.done)}/{len(result.rows)} runs finished "
+        f"({unconverged} unconverged), {len(result.failed)} failed; index {result.index_path}"
+        + (f"; report {result.report}" if result.report else "")
+    )
     return result.exit_status
 
 
 def register(subparsers) -> None:
     """Add the ``sweep`` subcommand."""
     p = subparsers.add_parser(
-        "sweep", help="run a sweep over N, seeds, protocols and μ on Dask (resumable)",
+        "sweep",
+        help="run a sweep over N, seeds, protocols and μ on Dask (resumable)",
         description="Generate, relax and analyse every run of a sweep file as Dask tasks, write one packing "
-                    "file per run and the sweep index, then draw the report. Exit status 1 if any run failed.")
-    p.add_argument("sweep_file", help="sweep file (TOML) or built-in sweep name, e.g. smoke or sweeps/paper.toml "
-                                      "(`coordinon scenes` lists the built-in ones)")
-    p.add_argument("-o", "--output", default=None,
-                   help="output folder (default: [sweep] output of the file, else runs/<name>)")
-    p.add_argument("--resume", action="store_true",
-                   help="skip finished runs, redo missing or broken ones (needed when the folder holds runs)")
-    p.add_argument("--scheduler", default=None, metavar="ADDR",
-                   help="address of a running Dask scheduler, e.g. tcp://host:8786 (default: a LocalCluster)")
-    p.add_argument("--workers", type=int, default=None, metavar="K",
-                   help="LocalCluster worker processes, one thread each (default: [dask] workers, 2)")
+        "file per run and the sweep index, then draw the report. Exit status 1 if any run failed.",
+    )
+    p.add_argument(
+        "sweep_file",
+        help="sweep file (TOML) or built-in sweep name, e.g. smoke or sweeps/paper.toml "
+        "(`coordinon scenes` lists the built-in ones)",
+    )
+    p.add_argument(
+        "-o", "--output", default=None, help="output folder (default: [sweep] output of the file, else runs/<name>)"
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip finished runs, redo missing or broken ones (needed when the folder holds runs)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="address of a running Dask scheduler, e.g. tcp://host:8786 (default: a LocalCluster)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="K",
+        help="LocalCluster worker processes, one thread each (default: [dask] workers, 2)",
+    )
     p.add_argument("--no-report", action="store_true", help="do not draw the report at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_sweep)

@@ -21,8 +21,7 @@ from .progress import eta
 from .runs import execute_run
 
 #: Environment of the worker processes: one thread each for numba, OpenMP and BLAS.
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-              "NUMBA_NUM_THREADS": "1"}
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
 
 
 def error_text(future) -> tuple[str, str]:
@@ -49,16 +48,24 @@ def make_client(config: SweepConfig, scheduler: str | None, workers: int | None)
     import logging
 
     n_workers = workers or config.dask["workers"]
-    settings = {"distributed.scheduler.allowed-failures": config.dask["allowed_failures"],
-                # one task per worker thread at a time, so that "running" means running
-                "distributed.scheduler.worker-saturation": 1.0}
+    settings = {
+        "distributed.scheduler.allowed-failures": config.dask["allowed_failures"],
+        # one task per worker thread at a time, so that "running" means running
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
     old_env = {k: os.environ.get(k) for k in WORKER_ENV}
     os.environ.update(WORKER_ENV)  # inherited by the spawned workers as well
     try:
         with dask.config.set(settings):
-            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=config.dask["threads_per_worker"],
-                                   processes=True, dashboard_address=":0", env=dict(WORKER_ENV),
-                                   memory_limit=config.dask["memory_limit"], silence_logs=logging.CRITICAL)
+            cluster = LocalCluster(
+                n_workers=n_workers,
+                threads_per_worker=config.dask["threads_per_worker"],
+                processes=True,
+                dashboard_address=":0",
+                env=dict(WORKER_ENV),
+                memory_limit=config.dask["memory_limit"],
+                silence_logs=logging.CRITICAL,
+            )
             client = Client(cluster)
         try:
             yield client
@@ -90,9 +97,9 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
     topic = f"coordinon-sweep-{token}"
     paths = {x.id: str(run_path(outdir, x)) for x in specs}
     todo_ids = {x.id for x in todo}
-    ended: dict[str, str] = {}          # id -> "finished" / "error" / ..., for runs of this invocation
-    waiting = list(todo)                # not submitted yet
-    rank = {x.id: len(todo) - k for k, x in enumerate(todo)}   # Dask: a higher priority runs first
+    ended: dict[str, str] = {}  # id -> "finished" / "error" / ..., for runs of this invocation
+    waiting = list(todo)  # not submitted yet
+    rank = {x.id: len(todo) - k for k, x in enumerate(todo)}  # Dask: a higher priority runs first
     pending: set = set()
     by_key: dict = {}
     n_workers = len(client.scheduler_info().get("workers", {})) or 1
@@ -110,10 +117,21 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
                 failed_ids.add(s.id)
                 prog.event(f"FAILED {s.id}: {text}")
             elif all(d in ended for d in deps):
-                spec = s.with_inputs(**{"ls": paths[d] for d in s.depends})
-                fut = client.submit(execute_run, spec, runner, analyzer, config.analysis_options, str(outdir),
-                                    event_topic=topic, key=f"{s.id}-{token}", pure=False,
-                                    retries=config.dask["retries"], priority=rank[s.id])
+                # an RCP run reads its LS packing
+                spec = s.with_inputs(**({"ls": paths[s.depends[-1]]} if s.depends else {}))
+                fut = client.submit(
+                    execute_run,
+                    spec,
+                    runner,
+                    analyzer,
+                    config.analysis_options,
+                    str(outdir),
+                    event_topic=topic,
+                    key=f"{s.id}-{token}",
+                    pure=False,
+                    retries=config.dask["retries"],
+                    priority=rank[s.id],
+                )
                 by_key[fut.key] = s
                 pending.add(fut)
             else:
@@ -145,8 +163,11 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
                     a = row.get("analysis") or {}
                     if isinstance(a.get("phi"), float):
                         extra = f", phi={a['phi']:.4f}" + (f" Z={a['Z']:.3f}" if isinstance(a.get("Z"), float) else "")
-                    prog.event(f"{row['status']} {s.id} in {row['wall_s'] or 0:.1f} s on {row['worker']}"
-                               + (f" (attempt {attempts})" if attempts > 1 else "") + extra)
+                    prog.event(
+                        f"{row['status']} {s.id} in {row['wall_s'] or 0:.1f} s on {row['worker']}"
+                        + (f" (attempt {attempts})" if attempts > 1 else "")
+                        + extra
+                    )
                 else:
                     text, tb = error_text(fut) if fut.status == "error" else (f"task {fut.status}", "")
                     row.update(status="failed", error=text, traceback=tb, attempts=attempts)
@@ -156,7 +177,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
                 del done, fut  # release the results: a worker that dies later takes none with it
                 submit_ready()
                 write_index(outdir, [rows[x.id] for x in specs])
-            running: dict = {}   # run id -> (spec, seconds since its latest start)
+            running: dict = {}  # run id -> (spec, seconds since its latest start)
             try:
                 workers_info = client.scheduler_info().get("workers", {})
                 n_workers = len(workers_info) or n_workers
@@ -174,8 +195,14 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
             n_done = sum(r["status"] in ("done", "unconverged") for r in rows.values())
             reused = sum(1 for r in rows.values() if r["resumed"])
             left = [by_key[f.key] for f in pending if by_key[f.key].id not in running] + list(waiting)
-            prog.status(n_done, reused, len(running), len(failed_ids), n_workers,
-                        eta(rows, left, list(running.values()), n_workers))
+            prog.status(
+                n_done,
+                reused,
+                len(running),
+                len(failed_ids),
+                n_workers,
+                eta(rows, left, list(running.values()), n_workers),
+            )
     except BaseException:
         for f in pending:
             f.cancel()

@@ -183,8 +183,7 @@ def _int_list(value, path, text, key, minimum):
         raise _err(path, text, "sweep", key, "must not be empty")
     for v in values:
         if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-            raise _err(path, text, "sweep", key,
-                       f"expected {_SCHEMA['sweep'][key][0]}, got {v!r}")
+            raise _err(path, text, "sweep", key, f"expected {_SCHEMA['sweep'][key][0]}, got {v!r}")
     if len(set(values)) != len(values):
         raise _err(path, text, "sweep", key, f"duplicate values in {values}")
     return tuple(values)
@@ -200,8 +199,7 @@ def _mu_list(value, path, text):
             out.append(math.inf)
             continue
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise _err(path, text, "sweep", "mu",
-                       f'expected numbers >= 0 or "inf" (for μ = ∞), got {v!r}')
+            raise _err(path, text, "sweep", "mu", f'expected numbers >= 0 or "inf" (for μ = ∞), got {v!r}')
         out.append(float(v))
     labels = [mu_label(m) for m in out]
     dup = sorted({x for x in labels if labels.count(x) > 1})
@@ -223,8 +221,7 @@ def _check_type(path, text, table, key, value):
     elif kind.startswith("table"):
         ok = isinstance(value, dict)
     elif kind.startswith("finite number"):
-        ok = (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-              and value > 0)
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
     if not ok:
         raise _err(path, text, table, key, f"expected {kind}, got {value!r}")
 
@@ -242,16 +239,23 @@ def _check_signature(path, text, table, key, options: dict, target: str, fixed: 
         return
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
         return
-    allowed = sorted(k for k, p in params.items()
-                     if p.kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
-                     and k not in fixed)
+    allowed = sorted(
+        k
+        for k, p in params.items()
+        if p.kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD) and k not in fixed
+    )
     for k in options:
         if k in fixed or k not in allowed:
             shown = k if key is None else f"{key}.{k}"
-            raise _err(path, text, table, k if key is None else key,
-                       f"{shown!r} is not an argument of {target.replace(':', '.')}"
-                       + (" that a sweep may set (the sweep sets it per run)" if k in fixed else "")
-                       + f"; allowed: {[a for a in allowed if a not in fixed]}")
+            raise _err(
+                path,
+                text,
+                table,
+                k if key is None else key,
+                f"{shown!r} is not an argument of {target.replace(':', '.')}"
+                + (" that a sweep may set (the sweep sets it per run)" if k in fixed else "")
+                + f"; allowed: {[a for a in allowed if a not in fixed]}",
+            )
 
 
 def _check_scene(path: Path, protocol: str) -> str | None:
@@ -267,8 +271,10 @@ def _check_scene(path: Path, protocol: str) -> str | None:
     if scene.protocol != protocol:
         return f"scene {str(path)!r} has protocol {scene.protocol!r}, expected {protocol!r}"
     if protocol == "rlp" and scene.phi_init is None:
-        return (f"scene {str(path)!r} needs a random start (input.phi, the initial packing fraction); "
-                "the sweep sets input.n and input.seed")
+        return (
+            f"scene {str(path)!r} needs a random start (input.phi, the initial packing fraction); "
+            "the sweep sets input.n and input.seed"
+        )
     return None
 
 
@@ -292,7 +298,7 @@ def resolve_runner(spec: str):
     """
     module, sep, attr = spec.partition(":")
     if not sep or not module or not attr:
-        raise SweepFileError(f"[sweep] runner: expected \"package.module:function\", got {spec!r}")
+        raise SweepFileError(f'[sweep] runner: expected "package.module:function", got {spec!r}')
     try:
         mod = importlib.import_module(module)
     except ImportError as exc:
@@ -311,23 +317,43 @@ def _packing_file(path, text, base: Path, generator: dict, n: tuple, seeds: tupl
     """
     value = generator["packing"]
     if not isinstance(value, str) or not value:
-        raise _err(path, text, "generator", "packing",
-                   f"expected a string (path of a packing file, relative to the sweep file), got {value!r}")
+        raise _err(
+            path,
+            text,
+            "generator",
+            "packing",
+            f"expected a string (path of a packing file, relative to the sweep file), got {value!r}",
+        )
     others = sorted(k for k in generator if k != "packing")
     if others:
-        raise _err(path, text, "generator", "packing",
-                   f"cannot be combined with other [generator] keys {others}: the file is used as it is, "
-                   "nothing is generated; remove those keys, or remove packing to generate the LS packing")
+        raise _err(
+            path,
+            text,
+            "generator",
+            "packing",
+            f"cannot be combined with other [generator] keys {others}: the file is used as it is, "
+            "nothing is generated; remove those keys, or remove packing to generate the LS packing",
+        )
     if len(n) != 1 or len(seeds) != 1:
-        raise _err(path, text, "generator", "packing",
-                   f"one file is one LS packing, but the sweep has n = {list(n)} and seeds = {list(seeds)}; "
-                   "use a single N and a single seed (those of the file) with packing, or remove packing "
-                   "to generate one LS packing per (N, seed)")
+        raise _err(
+            path,
+            text,
+            "generator",
+            "packing",
+            f"one file is one LS packing, but the sweep has n = {list(n)} and seeds = {list(seeds)}; "
+            "use a single N and a single seed (those of the file) with packing, or remove packing "
+            "to generate one LS packing per (N, seed)",
+        )
     resolved = (base / value).resolve()
     if not resolved.is_file():
-        raise _err(path, text, "generator", "packing",
-                   f"packing file {str(resolved)!r} does not exist (the path {value!r} is relative to "
-                   "the sweep file); make it with `coordinon generate`, or fix the path")
+        raise _err(
+            path,
+            text,
+            "generator",
+            "packing",
+            f"packing file {str(resolved)!r} does not exist (the path {value!r} is relative to "
+            "the sweep file); make it with `coordinon generate`, or fix the path",
+        )
     # read it now: a damaged file must stop the sweep before any run, not fail the runs that need it
     import hardpack
     from hardpack.neighbors import check_overlaps
@@ -339,9 +365,14 @@ def _packing_file(path, text, base: Path, generator: dict, n: tuple, seeds: tupl
         why = str(exc) if str(resolved) in str(exc) else f"{str(resolved)!r}: {exc}"
         raise _err(path, text, "generator", "packing", f"the packing file cannot be used: {why}") from None
     if packing.n != n[0]:
-        raise _err(path, text, "generator", "packing",
-                   f"packing file {str(resolved)!r} holds N = {packing.n} spheres but the sweep has n = {n[0]}; "
-                   f"set [sweep] n = {packing.n}, or give the packing of N = {n[0]}")
+        raise _err(
+            path,
+            text,
+            "generator",
+            "packing",
+            f"packing file {str(resolved)!r} holds N = {packing.n} spheres but the sweep has n = {n[0]}; "
+            f"set [sweep] n = {packing.n}, or give the packing of N = {n[0]}",
+        )
     return resolved
 
 
@@ -354,13 +385,14 @@ def _check_tables(data: dict, label: str, text: str) -> None:
             raise _err(label, text, table, None, "must be a table ([" + table + "])")
         if table == "generator":
             continue
-        for key, value in body.items():
+        for key in body:
             if key not in _SCHEMA[table]:
                 raise _err(label, text, table, key, f"unknown key; allowed keys: {list(_SCHEMA[table])}")
     for table, key in sorted(_REQUIRED):
         if key not in data.get(table, {}):
-            raise SweepFileError(f"{label}: [{table}] {key}: required key is missing "
-                                 f"(expected {_SCHEMA[table][key][0]})")
+            raise SweepFileError(
+                f"{label}: [{table}] {key}: required key is missing (expected {_SCHEMA[table][key][0]})"
+            )
 
 
 def _scene_paths(label, text, base: Path, get, protocols, runner: str, check_targets: bool) -> dict:
@@ -371,9 +403,14 @@ def _scene_paths(label, text, base: Path, get, protocols, runner: str, check_tar
         key = f"{proto}_scene"
         value = get("relax", key)
         if proto in protocols and value is None and runner == DEFAULT_RUNNER:
-            raise _err(label, text, "relax", key,
-                       f"protocol {proto!r} is in [sweep] protocols but no scene is given; "
-                       f'add {key} = "scenes/{proto}-line.toml" (relative to the sweep file)')
+            raise _err(
+                label,
+                text,
+                "relax",
+                key,
+                f"protocol {proto!r} is in [sweep] protocols but no scene is given; "
+                f'add {key} = "scenes/{proto}-line.toml" (relative to the sweep file)',
+            )
         if value is not None:
             scene = (base / value).resolve()
             if check_targets and proto in protocols and not scene.is_file():
@@ -445,10 +482,19 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     protocols = get("sweep", "protocols")
     if isinstance(protocols, str):
         protocols = [protocols]
-    if (not isinstance(protocols, list) or not protocols
-            or any(p not in PROTOCOLS for p in protocols) or len(set(protocols)) != len(protocols)):
-        raise _err(label, text, "sweep", "protocols",
-                   f"expected a non-empty list of distinct values from {list(PROTOCOLS)}, got {protocols!r}")
+    if (
+        not isinstance(protocols, list)
+        or not protocols
+        or any(p not in PROTOCOLS for p in protocols)
+        or len(set(protocols)) != len(protocols)
+    ):
+        raise _err(
+            label,
+            text,
+            "sweep",
+            "protocols",
+            f"expected a non-empty list of distinct values from {list(PROTOCOLS)}, got {protocols!r}",
+        )
     name = get("sweep", "name") or (Path(path).stem if path is not None else "sweep")
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
         raise _err(label, text, "sweep", "name", f"use letters, digits, '_', '-', '.' only, got {name!r}")
@@ -471,11 +517,19 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     relax_options = get("relax", "options")
     analysis_options = get("analysis", "options")
     if check_targets and runner == DEFAULT_RUNNER:
-        _check_signature(label, text, "generator", None, generator, "hardpack.generator:generate",
-                         fixed=("n", "seed", "progress"))
+        _check_signature(
+            label, text, "generator", None, generator, "hardpack.generator:generate", fixed=("n", "seed", "progress")
+        )
         # relax.run forwards **kwargs to relax.driver.run: check against the function that takes them
-        _check_signature(label, text, "relax", "options", relax_options, "relax.driver:run",
-                         fixed=("scene", "packing", "mu", "progress"))
+        _check_signature(
+            label,
+            text,
+            "relax",
+            "options",
+            relax_options,
+            "relax.driver:run",
+            fixed=("scene", "packing", "mu", "progress"),
+        )
         _check_signature(label, text, "analysis", "options", analysis_options, "compare:analyze")
 
     dask_cfg = {k: get("dask", k) for k in _SCHEMA["dask"]}
@@ -483,13 +537,27 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     if sched and not re.match(r"^[a-z+]+://", sched):
         raise _err(label, text, "dask", "scheduler", f'expected an address like "tcp://host:8786", got {sched!r}')
 
-    return SweepConfig(path=Path(path).resolve() if path is not None else None, name=name, output=output,
-                       n=n, seeds=seeds, mu=mu, mu_inf=float(get("sweep", "mu_inf")), protocols=tuple(protocols),
-                       runner=runner, allow_unconverged=get("sweep", "allow_unconverged"),
-                       generator=generator, rcp_scene=scenes["rcp"], rlp_scene=scenes["rlp"],
-                       relax_options=relax_options, analysis=get("analysis", "enabled"),
-                       analysis_options=analysis_options, report=get("analysis", "report"), dask=dask_cfg,
-                       packing=packing)
+    return SweepConfig(
+        path=Path(path).resolve() if path is not None else None,
+        name=name,
+        output=output,
+        n=n,
+        seeds=seeds,
+        mu=mu,
+        mu_inf=float(get("sweep", "mu_inf")),
+        protocols=tuple(protocols),
+        runner=runner,
+        allow_unconverged=get("sweep", "allow_unconverged"),
+        generator=generator,
+        rcp_scene=scenes["rcp"],
+        rlp_scene=scenes["rlp"],
+        relax_options=relax_options,
+        analysis=get("analysis", "enabled"),
+        analysis_options=analysis_options,
+        report=get("analysis", "report"),
+        dask=dask_cfg,
+        packing=packing,
+    )
 
 
 def load_sweep(path, *, check_targets: bool = True) -> SweepConfig:
@@ -499,4 +567,3 @@ def load_sweep(path, *, check_targets: bool = True) -> SweepConfig:
 
     path = resolve("sweep", path)
     return parse_sweep(path.read_text(), path, check_targets=check_targets)
-

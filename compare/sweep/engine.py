@@ -11,8 +11,8 @@ from __future__ import annotations
 import dataclasses
 import datetime as _dt
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from .cluster import drive, make_client
 from .config import SweepConfig, load_sweep, resolve_runner
@@ -58,11 +58,21 @@ class SweepResult:
         return self.outdir / INDEX_NAME
 
 
-def run_sweep(config: SweepConfig | str | os.PathLike, *, outdir=None, resume: bool = False,
-              scheduler: str | None = None, workers: int | None = None, client=None,
-              runner: Callable | None = None, analyzer: Callable | None | str = "default",
-              report: bool | None = None, progress: bool = True, stream=None,
-              interval: float = 2.0) -> SweepResult:
+def run_sweep(
+    config: SweepConfig | str | os.PathLike,
+    *,
+    outdir=None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    client=None,
+    runner: Callable | None = None,
+    analyzer: Callable | None | str = "default",
+    report: bool | None = None,
+    progress: bool = True,
+    stream=None,
+    interval: float = 2.0,
+) -> SweepResult:
     """Run (or resume) a sweep on Dask.
 
     Parameters
@@ -121,9 +131,15 @@ def run_sweep(config: SweepConfig | str | os.PathLike, *, outdir=None, resume: b
 
     with output_lock(outdir):
         rows = prepare_rows(outdir, specs, resume, prog.event)
-        started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-        summary = {"name": config.name, "sweep_file": config.path, "config": config.to_dict(),
-                   "started": started, "finished": None, "runs": len(specs)}
+        started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        summary = {
+            "name": config.name,
+            "sweep_file": config.path,
+            "config": config.to_dict(),
+            "started": started,
+            "finished": None,
+            "runs": len(specs),
+        }
         write_json(outdir / SUMMARY_NAME, summary)
         write_index(outdir, [rows[s.id] for s in specs])
 
@@ -149,9 +165,14 @@ def run_sweep(config: SweepConfig | str | os.PathLike, *, outdir=None, resume: b
         for r in failed:
             prog.event(f"  FAILED {r['id']}: {r['error']}")
         for r in unconverged:
-            prog.event(f"unconverged {r['id']} (relax reported converged = False)"
-                       + ("" if config.allow_unconverged else "; counts as a failure, set "
-                          "[sweep] allow_unconverged = true to accept it"))
+            prog.event(
+                f"unconverged {r['id']} (relax reported converged = False)"
+                + (
+                    ""
+                    if config.allow_unconverged
+                    else "; counts as a failure, set [sweep] allow_unconverged = true to accept it"
+                )
+            )
 
         report_dir, report_error = None, None
         if (config.report if report is None else report) and n_done:
@@ -159,10 +180,15 @@ def run_sweep(config: SweepConfig | str | os.PathLike, *, outdir=None, resume: b
         status = 0
         if failed or (unconverged and not config.allow_unconverged) or report_error:
             status = 1
-        summary.update(finished=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                       done=n_done, failed=len(failed), unconverged=len(unconverged), reused=reused,
-                       exit_status=status, report=None if report_dir is None else str(report_dir),
-                       report_error=report_error)
+        summary.update(
+            finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            done=n_done,
+            failed=len(failed),
+            unconverged=len(unconverged),
+            reused=reused,
+            exit_status=status,
+            report=None if report_dir is None else str(report_dir),
+            report_error=report_error,
+        )
         write_json(outdir / SUMMARY_NAME, summary)
-    return SweepResult(outdir=outdir, rows=ordered, exit_status=status, report=report_dir,
-                       report_error=report_error)
+    return SweepResult(outdir=outdir, rows=ordered, exit_status=status, report=report_dir, report_error=report_error)

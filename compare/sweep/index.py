@@ -27,9 +27,29 @@ PACKINGS_DIR = "packings"
 LOCK_NAME = ".sweep.lock"
 
 #: Columns of every index row (``analysis`` holds the compare.analyze row).
-INDEX_COLUMNS = ("id", "kind", "protocol", "n", "seed", "mu", "mu_value", "status", "path", "depends_on",
-                 "key", "converged", "wall_s", "started", "finished", "worker", "attempts", "resumed", "error",
-                 "traceback", "analysis")
+INDEX_COLUMNS = (
+    "id",
+    "kind",
+    "protocol",
+    "n",
+    "seed",
+    "mu",
+    "mu_value",
+    "status",
+    "path",
+    "depends_on",
+    "key",
+    "converged",
+    "wall_s",
+    "started",
+    "finished",
+    "worker",
+    "attempts",
+    "resumed",
+    "error",
+    "traceback",
+    "analysis",
+)
 
 
 def json_clean(value):
@@ -75,11 +95,29 @@ def mu_json(mu):
 
 
 def pending_row(spec: RunSpec, outdir) -> dict:
-    return {"id": spec.id, "kind": spec.kind, "protocol": spec.protocol, "n": spec.n, "seed": spec.seed,
-            "mu": mu_json(spec.mu), "mu_value": spec.mu_value, "status": "pending",
-            "path": str(run_path(outdir, spec).relative_to(outdir)), "depends_on": list(spec.depends),
-            "key": spec.key, "converged": None, "wall_s": None, "started": None, "finished": None,
-            "worker": None, "attempts": 0, "resumed": False, "error": None, "traceback": None, "analysis": None}
+    return {
+        "id": spec.id,
+        "kind": spec.kind,
+        "protocol": spec.protocol,
+        "n": spec.n,
+        "seed": spec.seed,
+        "mu": mu_json(spec.mu),
+        "mu_value": spec.mu_value,
+        "status": "pending",
+        "path": str(run_path(outdir, spec).relative_to(outdir)),
+        "depends_on": list(spec.depends),
+        "key": spec.key,
+        "converged": None,
+        "wall_s": None,
+        "started": None,
+        "finished": None,
+        "worker": None,
+        "attempts": 0,
+        "resumed": False,
+        "error": None,
+        "traceback": None,
+        "analysis": None,
+    }
 
 
 def row_from_info(spec: RunSpec, info: dict, outdir) -> dict:
@@ -87,9 +125,14 @@ def row_from_info(spec: RunSpec, info: dict, outdir) -> dict:
     converged = info.get("converged")
     if converged is not None:
         converged = bool(converged)
-    row.update(converged=converged, wall_s=info.get("sweep_wall_s"), started=info.get("sweep_started"),
-               finished=info.get("sweep_finished"), worker=info.get("sweep_worker"),
-               analysis=json_clean(info.get("sweep_analysis") or {}))
+    row.update(
+        converged=converged,
+        wall_s=info.get("sweep_wall_s"),
+        started=info.get("sweep_started"),
+        finished=info.get("sweep_finished"),
+        worker=info.get("sweep_worker"),
+        analysis=json_clean(info.get("sweep_analysis") or {}),
+    )
     row["status"] = "unconverged" if (converged is False and spec.kind != "ls") else "done"
     return row
 
@@ -150,14 +193,16 @@ def prepare_rows(outdir: Path, specs: list, resume: bool, event) -> dict:
         raise FileExistsError(
             f"{outdir} already holds {len(present)} run file(s) of a sweep (e.g. {present[0]}); pass "
             "--resume (resume=True) to skip finished runs and redo broken ones, or choose another "
-            "output folder with -o")
+            "output folder with -o"
+        )
     other = [sid for sid, (st, _) in states.items() if st == "other"]
     if other:
         raise ValueError(
             f"{outdir}: {len(other)} finished run(s) were made with other settings than this sweep file "
             f"(e.g. {other[0]}: generator settings or packing file, scene, relax or analysis options, "
             "or runner differ); "
-            "use a new output folder with -o, or delete those files to redo them")
+            "use a new output folder with -o, or delete those files to redo them"
+        )
     for stale in (outdir / PACKINGS_DIR).glob(".*.part"):  # temp files of workers killed mid-write
         with contextlib.suppress(OSError):
             stale.unlink()
@@ -218,8 +263,10 @@ def output_lock(outdir: Path):
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            raise FileExistsError(f"another sweep is writing to {outdir} (lock {path}); "
-                                  "wait for it to finish or choose another output folder with -o") from None
+            raise FileExistsError(
+                f"another sweep is writing to {outdir} (lock {path}); "
+                "wait for it to finish or choose another output folder with -o"
+            ) from None
         fh.seek(0)
         fh.truncate()
         fh.write(f"{socket.gethostname()}:{os.getpid()}\n")

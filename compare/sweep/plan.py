@@ -77,7 +77,7 @@ class RunSpec:
                 return v
         raise KeyError(f"run {self.id} has no input {name!r}")
 
-    def with_inputs(self, **paths) -> "RunSpec":
+    def with_inputs(self, **paths) -> RunSpec:
         return dataclasses.replace(self, inputs=tuple(sorted((k, str(v)) for k, v in paths.items())))
 
 
@@ -117,15 +117,35 @@ def expand_runs(config: SweepConfig) -> list[RunSpec]:
                 if config.packing is not None:
                     # a copied file: its content (not the runner, which is not called) determines the run
                     source, source_hash = str(config.packing), file_hash(config.packing)
-                    key = _key({"kind": "ls", "n": n, "seed": seed, "packing": source_hash,
-                                "analysis": analysis})
+                    key = _key({"kind": "ls", "n": n, "seed": seed, "packing": source_hash, "analysis": analysis})
                 else:
-                    key = _key({"kind": "ls", "n": n, "seed": seed, "generator": config.generator,
-                                "runner": config.runner, "analysis": analysis})
+                    key = _key(
+                        {
+                            "kind": "ls",
+                            "n": n,
+                            "seed": seed,
+                            "generator": config.generator,
+                            "runner": config.runner,
+                            "analysis": analysis,
+                        }
+                    )
                 ls_keys[(n, seed)] = (rid, key)
-                runs.append(RunSpec(id=rid, kind="ls", n=n, seed=seed, mu=None, mu_value=None, depends=(),
-                                    scene=None, options=dict(config.generator), key=key, source=source,
-                                    source_hash=source_hash))
+                runs.append(
+                    RunSpec(
+                        id=rid,
+                        kind="ls",
+                        n=n,
+                        seed=seed,
+                        mu=None,
+                        mu_value=None,
+                        depends=(),
+                        scene=None,
+                        options=dict(config.generator),
+                        key=key,
+                        source=source,
+                        source_hash=source_hash,
+                    )
+                )
     for n in config.n:
         for seed in config.seeds:
             for proto in config.protocols:
@@ -136,10 +156,31 @@ def expand_runs(config: SweepConfig) -> list[RunSpec]:
                     depends = (ls_keys[(n, seed)][0],) if proto == "rcp" else ()
                     dep_keys = [ls_keys[(n, seed)][1]] if proto == "rcp" else []
                     mu_value = config.mu_value(mu)
-                    key = _key({"kind": proto, "n": n, "seed": seed, "mu": mu_value, "scene": scene_hash,
-                                "relax": config.relax_options, "depends": dep_keys, "runner": config.runner,
-                                "analysis": analysis})
-                    runs.append(RunSpec(id=rid, kind=proto, n=n, seed=seed, mu=mu, mu_value=mu_value,
-                                        depends=depends, scene=None if scene is None else str(scene),
-                                        options=dict(config.relax_options), key=key))
+                    key = _key(
+                        {
+                            "kind": proto,
+                            "n": n,
+                            "seed": seed,
+                            "mu": mu_value,
+                            "scene": scene_hash,
+                            "relax": config.relax_options,
+                            "depends": dep_keys,
+                            "runner": config.runner,
+                            "analysis": analysis,
+                        }
+                    )
+                    runs.append(
+                        RunSpec(
+                            id=rid,
+                            kind=proto,
+                            n=n,
+                            seed=seed,
+                            mu=mu,
+                            mu_value=mu_value,
+                            depends=depends,
+                            scene=None if scene is None else str(scene),
+                            options=dict(config.relax_options),
+                            key=key,
+                        )
+                    )
     return runs

@@ -7,7 +7,6 @@ import sys
 import time
 
 
-
 def clock(seconds: float | None) -> str:
     if seconds is None or not math.isfinite(seconds):
         return "--"
@@ -31,17 +30,29 @@ class SweepProgress:
         if self.enabled:
             print(f"sweep {self.name}: {text}", file=self.stream, flush=True)
 
-    def status(self, done: int, reused: int, running: int, failed: int, workers: int | None,
-               eta: float | None, force: bool = False) -> None:
+    def status(
+        self,
+        done: int,
+        reused: int,
+        running: int,
+        failed: int,
+        workers: int | None,
+        eta: float | None,
+        force: bool = False,
+    ) -> None:
         now = time.perf_counter()
         if not self.enabled or (not force and now - self.last < self.interval):
             return
         self.last = now
         waiting = self.total - done - running - failed
         wk = f", {workers} workers" if workers is not None else ""
-        print(f"sweep {self.name}: {done}/{self.total} done ({reused} reused), {running} running, "
-              f"{failed} failed, {max(waiting, 0)} waiting{wk}; elapsed {clock(now - self.t0)}, "
-              f"ETA {clock(eta)}", file=self.stream, flush=True)
+        print(
+            f"sweep {self.name}: {done}/{self.total} done ({reused} reused), {running} running, "
+            f"{failed} failed, {max(waiting, 0)} waiting{wk}; elapsed {clock(now - self.t0)}, "
+            f"ETA {clock(eta)}",
+            file=self.stream,
+            flush=True,
+        )
 
 
 def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
@@ -67,4 +78,3 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
     total = sum(mean(s) for s in waiting_specs)
     total += sum(max(mean(s) - elapsed, 0.0) for s, elapsed in running)
     return total / max(workers, 1)
-

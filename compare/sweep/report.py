@@ -61,7 +61,7 @@ def draw_report(outdir: Path, rows, prog, analysis_options: dict):
         if analysed is not None:
             from compare.sweep.summary import write_summary
 
-            write_summary(dest, rows)   # mean ± s.e. over seeds per (N, line, μ)
+            write_summary(dest, rows)  # mean ± s.e. over seeds per (N, line, μ)
     except Exception as exc:
         text = f"{type(exc).__name__}: {exc}"
         prog.event(f"report FAILED: {text}")

@@ -19,7 +19,7 @@ import os
 import socket
 import time
 import warnings
-from typing import Callable
+from collections.abc import Callable
 
 from .config import DEFAULT_RUNNER
 from .index import inspect_run, json_clean, mu_json, row_from_info, run_path
@@ -61,8 +61,10 @@ def pipeline_runner(spec: RunSpec, checkpoint=None):
     else:
         # Adapter: the RLP scene declares its own random start (n, phi, seed); the sweep sets N and seed.
         if scene.phi_init is None:
-            raise ValueError(f"{spec.scene}: input.phi: an RLP scene used by a sweep needs a random start "
-                             "(input.phi, the initial packing fraction); the sweep sets input.n and input.seed")
+            raise ValueError(
+                f"{spec.scene}: input.phi: an RLP scene used by a sweep needs a random start "
+                "(input.phi, the initial packing fraction); the sweep sets input.n and input.seed"
+            )
         scene = dataclasses.replace(scene, n=spec.n, seed=spec.seed, input_packing=None)
         packing = None
     return relax.run(scene, packing, mu=spec.mu_value, progress=False, **ck, **spec.options)
@@ -92,8 +94,12 @@ def _run_with_checkpoint(runner: Callable, spec: RunSpec, outdir) -> object:
         if not os.path.exists(ck):
             raise
         os.replace(ck, ck + ".stale")
-        warnings.warn(f"run {spec.id}: could not resume from {ck} ({type(exc).__name__}: {exc}); "
-                      f"kept it as {ck}.stale and started the run afresh", RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"run {spec.id}: could not resume from {ck} ({type(exc).__name__}: {exc}); "
+            f"kept it as {ck}.stale and started the run afresh",
+            RuntimeWarning,
+            stacklevel=2,
+        )
         packing = runner(spec, checkpoint=ck)
     return packing
 
@@ -124,19 +130,24 @@ def copy_packing(spec: RunSpec):
     """
     import hardpack
 
-
     digest = file_hash(spec.source)
     if digest is None:
-        raise FileNotFoundError(f"[generator] packing: {spec.source!r} does not exist (any more) on worker "
-                                f"{socket.gethostname()}; the file must be on a file system every worker reads")
+        raise FileNotFoundError(
+            f"[generator] packing: {spec.source!r} does not exist (any more) on worker "
+            f"{socket.gethostname()}; the file must be on a file system every worker reads"
+        )
     if spec.source_hash is not None and digest != spec.source_hash:
-        raise ValueError(f"[generator] packing: {spec.source!r} changed after the sweep was started "
-                         f"(content hash {digest}, expected {spec.source_hash}); start the sweep again")
+        raise ValueError(
+            f"[generator] packing: {spec.source!r} changed after the sweep was started "
+            f"(content hash {digest}, expected {spec.source_hash}); start the sweep again"
+        )
     packing = hardpack.read(spec.source)
     if packing.n != spec.n:
-        raise ValueError(f"[generator] packing: the file {spec.source!r} has N={packing.n} particles but the "
-                         f"sweep asks for N={spec.n} ([sweep] n); set n = [{packing.n}], or give a packing "
-                         f"file of N={spec.n}")
+        raise ValueError(
+            f"[generator] packing: the file {spec.source!r} has N={packing.n} particles but the "
+            f"sweep asks for N={spec.n} ([sweep] n); set n = [{packing.n}], or give a packing "
+            f"file of N={spec.n}"
+        )
     packing.info.update({"sweep_copied_from": str(spec.source), "sweep_copied_sha256": digest})
     return packing
 
@@ -165,8 +176,15 @@ def default_analyzer(packing, **options) -> dict:
 
 
 # --------------------------------------------------------------- the task
-def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, analysis_options: dict,
-                outdir: str, *, event_topic: str | None = None) -> dict:
+def execute_run(
+    spec: RunSpec,
+    runner: Callable,
+    analyzer: Callable | None,
+    analysis_options: dict,
+    outdir: str,
+    *,
+    event_topic: str | None = None,
+) -> dict:
     """Make one run's packing file (runs on a Dask worker).
 
     The files of the runs it depends on (``spec.inputs``) must exist.  An LS
@@ -189,7 +207,7 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
         return row
     if event_topic is not None:
         _log_start(event_topic, spec.id)
-    started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     if spec.kind == "ls" and spec.source is not None:
         runner = copy_packing  # [generator] packing: the shipped file, not a generated one
@@ -200,8 +218,10 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
     from hardpack import Packing
 
     if not isinstance(packing, Packing):
-        raise TypeError(f"runner {getattr(runner, '__qualname__', runner)!r} returned "
-                        f"{type(packing).__name__} for run {spec.id}; it must return a hardpack.Packing")
+        raise TypeError(
+            f"runner {getattr(runner, '__qualname__', runner)!r} returned "
+            f"{type(packing).__name__} for run {spec.id}; it must return a hardpack.Packing"
+        )
     analysis = {}
     if analyzer is not None:
         try:
@@ -209,17 +229,26 @@ def execute_run(spec: RunSpec, runner: Callable, analyzer: Callable | None, anal
         except Exception as exc:
             raise RuntimeError(f"analysis of run {spec.id} failed: {type(exc).__name__}: {exc}") from exc
     wall = time.perf_counter() - t0
-    packing.info.update({
-        "sweep_id": spec.id, "sweep_key": spec.key, "sweep_kind": spec.kind, "sweep_n": spec.n,
-        "sweep_seed": spec.seed, "sweep_mu": mu_json(spec.mu), "sweep_mu_value": spec.mu_value,
-        "sweep_started": started,
-        "sweep_finished": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "sweep_wall_s": wall, "sweep_worker": f"{socket.gethostname()}:{os.getpid()}",
-        "sweep_analysis": analysis, "sweep_status": "done",
-    })
+    packing.info.update(
+        {
+            "sweep_id": spec.id,
+            "sweep_key": spec.key,
+            "sweep_kind": spec.kind,
+            "sweep_n": spec.n,
+            "sweep_seed": spec.seed,
+            "sweep_mu": mu_json(spec.mu),
+            "sweep_mu_value": spec.mu_value,
+            "sweep_started": started,
+            "sweep_finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "sweep_wall_s": wall,
+            "sweep_worker": f"{socket.gethostname()}:{os.getpid()}",
+            "sweep_analysis": analysis,
+            "sweep_status": "done",
+        }
+    )
     packing.write(path)
     ck = checkpoint_path(outdir, spec)
-    if os.path.exists(ck):   # an unconverged relaxation keeps its checkpoint; the run is finished now
+    if os.path.exists(ck):  # an unconverged relaxation keeps its checkpoint; the run is finished now
         os.remove(ck)
     return row_from_info(spec, packing.info, outdir)
 
@@ -231,5 +260,6 @@ def _log_start(topic: str, run_id: str) -> None:
         worker = get_worker()
     except (ImportError, ValueError):  # not on a Dask worker (e.g. called directly)
         return
-    worker.log_event(topic, {"id": run_id, "event": "start", "worker": worker.address, "pid": os.getpid(),
-                             "time": time.time()})
+    worker.log_event(
+        topic, {"id": run_id, "event": "start", "worker": worker.address, "pid": os.getpid(), "time": time.time()}
+    )

@@ -88,7 +88,7 @@ def seed_summary(rows) -> list[dict]:
             continue
         mu = r.get("mu")
         if mu is None:
-            label = "scene"    # the scene's own μ (a sweep always sets one; other indexes may not)
+            label = "scene"  # the scene's own μ (a sweep always sets one; other indexes may not)
         elif mu == "inf" or (isinstance(mu, float) and math.isinf(mu)):
             label = "inf"
         else:
@@ -144,8 +144,10 @@ def write_summary(dest: Path, rows) -> list[dict]:
 
     summary = seed_summary(rows)
     dest = Path(dest)
-    for name, text in (("summary.md", markdown(summary)),
-                       ("summary.json", json.dumps(summary, indent=1, allow_nan=True) + "\n")):
+    for name, text in (
+        ("summary.md", markdown(summary)),
+        ("summary.json", json.dumps(summary, indent=1, allow_nan=True) + "\n"),
+    ):
         with atomic_path(dest / name) as tmp:
             Path(tmp).write_text(text, encoding="utf-8")
     return summary

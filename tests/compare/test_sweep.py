@@ -1,0 +1,496 @@
+"""The sweep engine on a real Dask LocalCluster (2 worker processes), with cheap runners.
+
+The runners below stand in for the pipeline: they are module-level functions
+so that the spawned worker processes can import them (this folder is on the
+workers' sys.path, which multiprocessing's spawn start copies from pytest).
+"""
+
+import io
+import json
+import logging
+import os
+import re
+import signal
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import hardpack
+from compare.sweep import (
+    INDEX_COLUMNS,
+    execute_run,
+    expand_runs,
+    inspect_run,
+    parse_sweep,
+    read_index,
+    run_path,
+    run_sweep,
+)
+
+BOX = 10.0
+
+
+def cheap_runner(spec):
+    """LS: a seeded random packing.  RCP: its LS packing nudged by 1e-3.  RLP: a fresh random one.
+
+    Options (from [relax.options] / [generator]): ``sleep`` seconds, ``fail_mu`` (raise at that μ),
+    ``fail_ls`` (raise in every LS run), ``marker_dir`` (write ``<id>@<pid>@<ns>`` on start),
+    ``slow_id``/``slow_sleep`` (sleep longer in one run), ``unconverged_mu`` (report
+    ``converged = False`` at that finite μ value).
+    """
+    o = spec.options
+    if o.get("marker_dir"):
+        Path(o["marker_dir"], f"{spec.id}@{os.getpid()}@{time.time_ns()}").write_text("started\n")
+    time.sleep(o.get("slow_sleep", 0.0) if spec.id == o.get("slow_id") else o.get("sleep", 0.0))
+    if spec.kind == "ls" and o.get("fail_ls"):
+        raise RuntimeError(f"LS generation refused for N={spec.n}")
+    if spec.mu is not None and o.get("fail_mu") is not None and spec.mu == o["fail_mu"]:
+        raise RuntimeError(f"cheap runner refuses mu={spec.mu}")
+    rng = np.random.default_rng([spec.seed, spec.n, 0 if spec.kind == "ls" else 1])
+    if spec.kind == "rcp":
+        ls = hardpack.read(spec.input("ls"))
+        pos = ls.positions + 1e-3 * rng.standard_normal(ls.positions.shape)
+    else:
+        pos = rng.random((spec.n, 3)) * BOX
+    info = {"runner_pid": os.getpid()}
+    if spec.kind != "ls":
+        info.update(mu=spec.mu_value, converged=spec.mu_value != o.get("unconverged_mu"))
+    return hardpack.Packing(pos, 0.2, BOX, info=info)
+
+
+def cheap_analyzer(packing, **options):
+    return {
+        "N": packing.n,
+        "phi": packing.packing_fraction,
+        "scale": options.get("scale", 1.0),
+        "curve": np.arange(3.0),
+    }  # arrays are dropped from the index
+
+
+def never_runner(spec):
+    raise AssertionError(f"run {spec.id} should not have been started")
+
+
+def wrong_type_runner(spec):
+    return {"positions": []}
+
+
+SWEEP = """
+[sweep]
+name = "test"
+n = [20]
+seeds = [1, 2]
+mu = [0, 0.1, "inf"]
+runner = "test_sweep:cheap_runner"
+[relax.options]
+{relax}
+[generator]
+{generator}
+[analysis]
+report = false
+[dask]
+retries = {retries}
+"""
+
+
+def config(relax="", generator="", retries=0, sweep=""):
+    text = SWEEP.format(relax=relax, generator=generator, retries=retries)
+    return parse_sweep(text.replace("[sweep]", "[sweep]\n" + sweep, 1))
+
+
+@pytest.fixture(scope="module")
+def client():
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 3, "distributed.scheduler.worker-saturation": 1.0}):
+        cluster = LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL
+        )
+        c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def sweep(cfg, outdir, client, **kw):
+    kw.setdefault("analyzer", cheap_analyzer)
+    kw.setdefault("stream", io.StringIO())
+    return run_sweep(cfg, outdir=outdir, client=client, **kw)
+
+
+def test_execute_run_in_process(tmp_path):
+    """The task function itself: writes a complete, marked file; a second call reuses it."""
+    (tmp_path / "packings").mkdir()
+    cfg = config()
+    spec = next(s for s in expand_runs(cfg) if s.id == "rlp_n20_s1_mu0.1")
+    row = execute_run(spec, cheap_runner, cheap_analyzer, {"scale": 2.0}, str(tmp_path))
+    assert row["status"] == "done" and row["id"] == spec.id and not row["resumed"]
+    assert row["analysis"] == {"N": 20, "phi": pytest.approx(20 * 4 / 3 * np.pi * 0.2**3 / 1000), "scale": 2.0}
+    p = hardpack.read(run_path(tmp_path, spec))
+    assert p.info["sweep_status"] == "done" and p.info["sweep_key"] == spec.key and p.info["sweep_mu"] == 0.1
+    assert inspect_run(run_path(tmp_path, spec), spec)[0] == "done"
+    again = execute_run(spec, never_runner, cheap_analyzer, {}, str(tmp_path))
+    assert again["resumed"] and again["status"] == "done"
+    other = next(s for s in expand_runs(cfg) if s.id == "rlp_n20_s2_mu0.1")
+    with pytest.raises(TypeError, match=r"returned dict for run rlp_n20_s2_mu0.1; it must return a hardpack.Packing"):
+        execute_run(other, wrong_type_runner, None, {}, str(tmp_path))
+    assert not run_path(tmp_path, other).exists()
+
+
+def test_sweep_writes_every_run_and_the_index(tmp_path, client):
+    cfg = config(relax="sleep = 0.05")  # long enough that both workers get runs
+    res = sweep(cfg, tmp_path, client)
+    specs = expand_runs(cfg)
+    assert res.exit_status == 0 and len(res.rows) == len(specs) == 2 + 12
+    rows = read_index(tmp_path)
+    assert [r["id"] for r in rows] == [s.id for s in specs]
+    assert all(set(r) == set(INDEX_COLUMNS) for r in rows)
+    for s, r in zip(specs, rows):
+        assert r["status"] == "done" and r["attempts"] == 1 and r["error"] is None
+        p = hardpack.read(tmp_path / r["path"])
+        assert p.info["sweep_id"] == s.id and p.info["sweep_key"] == s.key
+        assert r["analysis"]["N"] == 20 and "curve" not in r["analysis"]
+    byid = {r["id"]: r for r in rows}
+    assert byid["rcp_n20_s1_muinf"]["mu"] == "inf" and byid["rcp_n20_s1_muinf"]["mu_value"] == 1e6
+    assert byid["rcp_n20_s2_mu0"]["depends_on"] == ["ls_n20_s2"]
+    # the RCP run really read its LS packing (the dependency ran first)
+    ls = hardpack.read(tmp_path / byid["ls_n20_s2"]["path"])
+    rcp = hardpack.read(tmp_path / byid["rcp_n20_s2_mu0.1"]["path"])
+    d = rcp.positions - ls.positions
+    d -= BOX * np.round(d / BOX)
+    assert_allclose(d, 0.0, atol=1e-2)
+    summary = json.loads((tmp_path / "sweep.json").read_text())
+    assert summary["exit_status"] == 0 and summary["done"] == 14 and summary["failed"] == 0
+    # both worker processes took part
+    assert len({r["worker"] for r in rows}) == 2
+
+
+def test_second_run_does_nothing_and_broken_files_are_redone(tmp_path, client):
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    cfg = config(relax=f"marker_dir = '{markers}'", generator=f"marker_dir = '{markers}'")
+    sweep(cfg, tmp_path, client)
+    assert len(list(markers.iterdir())) == 14
+    paths = sorted((tmp_path / "packings").glob("*.h5"))
+    mtimes = {p: p.stat().st_mtime_ns for p in paths}
+    with pytest.raises(FileExistsError, match="--resume"):
+        sweep(cfg, tmp_path, client)
+    res = sweep(cfg, tmp_path, client, resume=True)
+    assert res.exit_status == 0 and all(r["resumed"] for r in res.rows)
+    assert len(list(markers.iterdir())) == 14  # no run was started
+    assert {p: p.stat().st_mtime_ns for p in paths} == mtimes
+
+    pk = tmp_path / "packings"
+    truncated, garbage, unmarked, missing = (
+        pk / "rcp_n20_s1_mu0.1.h5",
+        pk / "rlp_n20_s2_muinf.h5",
+        pk / "rlp_n20_s1_mu0.h5",
+        pk / "ls_n20_s1.h5",
+    )
+    data = truncated.read_bytes()
+    truncated.write_bytes(data[: len(data) // 2])
+    garbage.write_bytes(b"not a packing at all")
+    hardpack.Packing(np.zeros((1, 3)), 0.1, 1.0).write(unmarked)  # complete, but not the sweep's
+    missing.unlink()
+    (pk / ".rcp_n20_s1_mu0.h5.abc.h5.part").write_bytes(b"half")  # a worker killed mid-write
+    specs = {s.id: s for s in expand_runs(cfg)}
+    assert inspect_run(truncated, specs["rcp_n20_s1_mu0.1"])[0] == "broken"
+    assert inspect_run(unmarked, specs["rlp_n20_s1_mu0"])[0] == "broken"
+    stream = io.StringIO()
+    res = sweep(cfg, tmp_path, client, resume=True, stream=stream)
+    redone = {r["id"] for r in res.rows if not r["resumed"]}
+    assert redone == {"rcp_n20_s1_mu0.1", "rlp_n20_s2_muinf", "rlp_n20_s1_mu0", "ls_n20_s1"}
+    assert res.exit_status == 0
+    assert len(list(markers.iterdir())) == 14 + 4
+    for p in (truncated, garbage, unmarked, missing):
+        assert hardpack.read(p).info["sweep_status"] == "done"
+    assert not list(pk.glob(".*.part"))
+    assert "redoing rcp_n20_s1_mu0.1: its file is broken" in stream.getvalue()
+    # untouched files kept their bytes
+    kept = [p for p in paths if p not in (truncated, garbage, unmarked, missing)]
+    assert all(p.stat().st_mtime_ns == mtimes[p] for p in kept)
+
+
+def test_other_settings_are_refused_on_resume(tmp_path, client):
+    sweep(config(), tmp_path, client)
+    with pytest.raises(ValueError, match="made with other settings.*-o"):
+        sweep(config(relax="sleep = 0.0"), tmp_path, client, resume=True)
+
+
+def test_failures_are_collected_with_their_message(tmp_path, client):
+    stream = io.StringIO()
+    res = sweep(config(relax="fail_mu = 0.1", retries=1), tmp_path, client, stream=stream)
+    failed = {r["id"]: r for r in res.failed}
+    assert set(failed) == {f"{p}_n20_s{s}_mu0.1" for p in ("rcp", "rlp") for s in (1, 2)}
+    assert res.exit_status == 1
+    for r in failed.values():
+        assert r["error"] == "RuntimeError: cheap runner refuses mu=0.1"
+        assert "cheap_runner" in r["traceback"]
+        assert r["attempts"] == 2  # retries = 1
+        assert not (tmp_path / r["path"]).exists()
+    assert len(res.done) == 14 - 4
+    idx = {r["id"]: r for r in read_index(tmp_path)}
+    assert idx["rlp_n20_s2_mu0.1"]["status"] == "failed" and "refuses" in idx["rlp_n20_s2_mu0.1"]["error"]
+    text = stream.getvalue()
+    assert "4 run(s) failed:" in text and "FAILED rcp_n20_s1_mu0.1: RuntimeError: cheap runner refuses" in text
+    # resuming retries only the failed ones (here they fail again)
+    res2 = sweep(config(relax="fail_mu = 0.1", retries=1), tmp_path, client, resume=True)
+    assert {r["id"] for r in res2.rows if not r["resumed"]} == set(failed) and res2.exit_status == 1
+
+
+def test_unconverged_runs_are_kept_and_flagged(tmp_path, client):
+    relax = "unconverged_mu = 1e6"
+    stream = io.StringIO()
+    res = sweep(config(relax=relax), tmp_path, client, stream=stream)
+    flagged = {r["id"] for r in res.rows if r["status"] == "unconverged"}
+    assert flagged == {f"{p}_n20_s{s}_muinf" for p in ("rcp", "rlp") for s in (1, 2)}
+    assert all(r["converged"] is False for r in res.rows if r["id"] in flagged)
+    assert res.exit_status == 1 and "unconverged rcp_n20_s1_muinf" in stream.getvalue()
+    # kept: a resume does not redo them; allowed, the same sweep exits 0
+    res2 = sweep(config(relax=relax, sweep="allow_unconverged = true"), tmp_path / "b", client)
+    assert res2.exit_status == 0 and len([r for r in res2.rows if r["status"] == "unconverged"]) == 4
+    res3 = sweep(config(relax=relax), tmp_path, client, resume=True)
+    assert all(r["resumed"] for r in res3.rows) and res3.exit_status == 1
+
+
+def test_failed_dependency_fails_its_dependents(tmp_path, client):
+    res = sweep(config(generator="fail_ls = true"), tmp_path, client)
+    byid = {r["id"]: r for r in res.rows}
+    assert byid["ls_n20_s1"]["error"] == "RuntimeError: LS generation refused for N=20"
+    for mu in ("0", "0.1", "inf"):
+        assert byid[f"rcp_n20_s1_mu{mu}"]["status"] == "failed"
+        assert byid[f"rcp_n20_s1_mu{mu}"]["error"].startswith("dependency ls_n20_s")
+        assert byid[f"rlp_n20_s1_mu{mu}"]["status"] == "done"  # RLP does not need the LS packing
+    assert res.exit_status == 1
+
+
+def test_progress_lines(tmp_path, client):
+    stream = io.StringIO()
+    res = sweep(config(relax="sleep = 0.4"), tmp_path, client, stream=stream, interval=0.3)
+    assert res.exit_status == 0
+    lines = [ln for ln in stream.getvalue().splitlines() if "waiting" in ln]
+    pat = re.compile(
+        r"^sweep test: (\d+)/14 done \(\d+ reused\), (\d+) running, (\d+) failed, (\d+) waiting"
+        r"(, \d+ workers)?; elapsed \d+:\d\d, ETA (--|\d+:\d\d)$"
+    )
+    assert len(lines) >= 3, stream.getvalue()
+    parsed = [pat.match(ln) for ln in lines]
+    assert all(parsed), lines
+    done = [int(m.group(1)) for m in parsed]
+    assert done == sorted(done) and done[-1] == 14
+    assert max(int(m.group(2)) for m in parsed) <= 2  # never more running than worker threads
+    assert any(m.group(6) != "--" for m in parsed[:-1])  # an ETA once runs have finished
+    assert "done rcp_n20_s1_mu0.1 in 0.4 s" in stream.getvalue()
+    quiet = io.StringIO()
+    sweep(config(), tmp_path / "q", client, stream=quiet, progress=False)
+    assert quiet.getvalue() == ""
+
+
+def test_killed_worker_loses_only_its_run(tmp_path, client):
+    """SIGKILL the worker process that runs one slow run: it is redone elsewhere, all others finish."""
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    target = "rlp_n20_s1_mu0.1"
+    cfg = config(
+        relax=f"sleep = 0.2\nmarker_dir = '{markers}'\nslow_id = '{target}'\nslow_sleep = 3.0",
+        generator=f"marker_dir = '{markers}'",
+    )
+    out = tmp_path / "out"
+    result = {}
+    thread = threading.Thread(target=lambda: result.setdefault("res", sweep(cfg, out, client)))
+    thread.start()
+    deadline = time.time() + 60
+    while time.time() < deadline and not list(markers.glob(f"{target}@*")):
+        time.sleep(0.05)
+    started = list(markers.glob(f"{target}@*"))
+    assert started, "the slow run never started"
+    killed_pid = int(started[0].name.split("@")[1])
+    time.sleep(0.3)  # well inside its 3 s sleep
+    os.kill(killed_pid, signal.SIGKILL)
+    thread.join(timeout=120)
+    assert not thread.is_alive()
+    res = result["res"]
+    assert res.exit_status == 0 and not res.failed
+    byid = {r["id"]: r for r in res.rows}
+    assert byid[target]["attempts"] == 2
+    assert len(list(markers.glob(f"{target}@*"))) == 2
+    p = hardpack.read(out / byid[target]["path"])
+    assert p.info["sweep_status"] == "done" and p.info["runner_pid"] != killed_pid
+    # every other run started exactly once: only the killed run was redone
+    for s in expand_runs(cfg):
+        assert hardpack.read(run_path(out, s)).info["sweep_status"] == "done"
+        if s.id != target:
+            assert len(list(markers.glob(f"{s.id}@*"))) == 1, s.id
+    assert not list((out / "packings").glob(".*.part"))
+
+
+def test_cli_with_its_own_local_cluster(tmp_path, capsys):
+    """`coordinon sweep` end to end: LocalCluster, exit status 1 on a failed run, 2 on a refused folder."""
+    from hardpack.cli import main
+
+    path = tmp_path / "s.toml"
+    path.write_text(
+        SWEEP.format(relax="fail_mu = 0.1", generator="", retries=0)
+        .replace("seeds = [1, 2]", "seeds = [1]")
+        .replace("report = false", "report = false\nenabled = false")
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "-o", str(out), "--workers", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "FAILED rcp_n20_s1_mu0.1: RuntimeError: cheap runner refuses mu=0.1" in err
+    assert len(read_index(out)) == 7
+    assert main(["sweep", str(path), "-o", str(out), "-q"]) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def packing_config(path, packing):
+    """One N = 20, one seed: the LS run copies ``packing`` (``[generator] packing``)."""
+    path.write_text(
+        SWEEP.format(relax="", generator=f"packing = '{packing}'", retries=0).replace("seeds = [1, 2]", "seeds = [1]")
+    )
+    from compare.sweep import load_sweep
+
+    return load_sweep(path)
+
+
+def test_generator_packing_is_copied_as_the_ls_run(tmp_path, client):
+    """The LS run's file is the shipped packing with sweep provenance; the RCP runs read it; a changed
+    file is refused on --resume."""
+    shipped = tmp_path / "ls.h5"
+    rng = np.random.default_rng(5)
+    hardpack.Packing(rng.random((20, 3)) * BOX, 0.2, BOX, info={"made_by": "test"}).write(shipped)
+    cfg = packing_config(tmp_path / "s.toml", shipped)
+    out = tmp_path / "out"
+    res = sweep(cfg, out, client, runner=cheap_runner)
+    assert res.exit_status == 0 and len(res.rows) == 1 + 6
+    byid = {r["id"]: r for r in res.rows}
+    assert byid["ls_n20_s1"]["kind"] == "ls" and byid["rcp_n20_s1_mu0"]["depends_on"] == ["ls_n20_s1"]
+    ls = hardpack.read(out / byid["ls_n20_s1"]["path"])
+    src = hardpack.read(shipped)
+    assert_allclose(ls.positions, src.positions, rtol=0, atol=0)
+    assert ls.info["made_by"] == "test" and "runner_pid" not in ls.info  # copied, the runner was not called
+    assert ls.info["sweep_copied_from"] == str(shipped.resolve()) and ls.info["sweep_status"] == "done"
+    rcp = hardpack.read(out / byid["rcp_n20_s1_mu0.1"]["path"])
+    d = rcp.positions - src.positions
+    d -= BOX * np.round(d / BOX)
+    assert_allclose(d, 0.0, atol=1e-2)
+    assert all(r["resumed"] for r in sweep(cfg, out, client, resume=True).rows)
+    # a changed file changes the key of the LS run and of the RCP runs on it
+    hardpack.Packing(rng.random((20, 3)) * BOX, 0.2, BOX).write(shipped)
+    with pytest.raises(ValueError, match="made with other settings.*packing file"):
+        sweep(packing_config(tmp_path / "s.toml", shipped), out, client, resume=True)
+
+
+def test_generator_packing_of_another_n_is_refused_before_any_run(tmp_path):
+    """A [generator] packing of the wrong N stops the sweep when the file is loaded (it used to fail the
+    LS run and its RCP runs after the other runs had been computed)."""
+    from compare.sweep import SweepFileError
+
+    shipped = tmp_path / "ls_n5.h5"
+    hardpack.Packing(np.random.default_rng(1).random((5, 3)) * BOX, 0.2, BOX).write(shipped)
+    with pytest.raises(
+        SweepFileError,
+        match=r"\[generator\] packing: .*ls_n5\.h5' holds N = 5 spheres but the "
+        r"sweep has n = 20",
+    ):
+        packing_config(tmp_path / "s.toml", shipped)
+
+
+def test_smoke_sweep_real_pipeline(tmp_path):
+    """sweeps/smoke.toml end to end (shipped LS packing → relax on both lines → compare.analyze → report).
+
+    This is the README's main job, so it runs in the default suite (43 s on the 2-core machine).
+
+    Physical facts the sweep must reproduce even at N = 300: friction lowers the mechanical
+    coordination on both lines (Z(0) ≈ 6 isostatic, Z(∞) → 4), the RCP line keeps φ near the LS
+    packing's, and the RLP line loses density with friction.
+    """
+    root = Path(__file__).resolve().parents[2]
+    res = run_sweep(root / "sweeps" / "smoke.toml", outdir=tmp_path, stream=io.StringIO())
+    assert res.exit_status == 0, [(r["id"], r["error"]) for r in res.failed]
+    # the LS run is the shipped packing data_small/ls_n300_s1.h5, copied
+    shipped = hardpack.read(root / "data_small" / "ls_n300_s1.h5")
+    ls = hardpack.read(tmp_path / "packings" / "ls_n300_s1.h5")
+    assert_allclose(ls.positions, shipped.positions, rtol=0, atol=0)
+    assert ls.info["sweep_copied_from"] == str(root / "data_small" / "ls_n300_s1.h5")
+    rows = {(r["protocol"], r["mu"]): r for r in read_index(tmp_path) if r["kind"] != "ls"}
+    for r in rows.values():
+        p = hardpack.read(tmp_path / r["path"])
+        assert p.contacts is not None and p.info["converged"]
+        assert p.info["mu"] == pytest.approx(r["mu_value"])
+        assert r["analysis"]["N"] == 300
+    for proto in ("rcp", "rlp"):
+        z0, zinf = rows[(proto, 0.0)]["analysis"]["Z"], rows[(proto, "inf")]["analysis"]["Z"]
+        assert 5.7 < z0 < 6.3 and zinf < 4.8 and zinf < z0
+    phi_rcp = [rows[("rcp", mu)]["analysis"]["phi"] for mu in (0.0, 0.1, 1.0, "inf")]
+    assert max(phi_rcp) - min(phi_rcp) < 0.02
+    assert rows[("rlp", "inf")]["analysis"]["phi"] < rows[("rlp", 0.0)]["analysis"]["phi"] - 0.02
+    assert (tmp_path / "report" / "index.html").is_file()
+    # the report's table is the workers' analysis from the index, not a second analysis
+    table = json.loads((tmp_path / "report" / "table.json").read_text())
+    assert [{k: v for k, v in t.items() if k != "file"} for t in table] == [
+        {k: v for k, v in r["analysis"].items() if k != "file"} for r in read_index(tmp_path) if r["kind"] != "ls"
+    ]
+
+
+def test_existing_scheduler_by_address(tmp_path, client):
+    """`--scheduler tcp://...`: the sweep connects its own client to a running scheduler."""
+    address = client.scheduler.address
+    assert address.startswith("tcp://")
+    res = run_sweep(config(), outdir=tmp_path, scheduler=address, analyzer=None, stream=io.StringIO())
+    assert res.exit_status == 0 and len(res.done) == 14
+    pids = set(client.run(os.getpid).values())
+    assert {int(r["worker"].rsplit(":", 1)[1]) for r in res.rows} <= pids  # ran on that cluster's workers
+
+
+def test_interrupted_sweep_says_how_to_continue(tmp_path, capsys, monkeypatch):
+    """Ctrl-C or SIGTERM during a sweep: exit 130 and the exact command that resumes it."""
+    import compare.sweep
+    from hardpack.cli import main
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt("signal 15")
+
+    monkeypatch.setattr(compare.sweep, "run_sweep", interrupted)
+    path = tmp_path / "s.toml"
+    path.write_text(SWEEP.format(relax="", generator="", retries=0))
+    out = tmp_path / "out dir"
+    assert main(["sweep", str(path), "-o", str(out), "-q"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and str(out) in err
+    assert f"continue with: coordinon sweep {path} -o '{out}' --resume" in err
+
+
+def test_pipeline_run_continues_from_its_checkpoint_bit_for_bit(tmp_path):
+    """A relaxation cut off (here by max_steps, as a sweep stopped mid-run would be) continues
+    from the run's checkpoint to the same bits as the uninterrupted run; a checkpoint that
+    cannot be read is set aside and the run starts afresh, to the same bits."""
+    import dataclasses
+
+    from compare.sweep import load_sweep
+    from compare.sweep.runs import _run_with_checkpoint, checkpoint_path, pipeline_runner
+
+    root = Path(__file__).resolve().parents[2]
+    spec = next(s for s in expand_runs(load_sweep(root / "sweeps" / "smoke.toml")) if s.id == "rlp_n300_s1_mu1")
+    short, full = (dataclasses.replace(spec, options={"max_steps": m}) for m in (400, 800))
+    ck = tmp_path / "run.ck"
+    cut = pipeline_runner(short, checkpoint=ck)
+    assert cut.info["steps"] == 400 and not cut.info["converged"] and ck.exists()
+    resumed = pipeline_runner(full, checkpoint=ck)
+    straight = pipeline_runner(full)
+    assert resumed.info["steps"] == straight.info["steps"] == 800
+    assert_allclose(resumed.positions, straight.positions, rtol=0, atol=0)
+    assert_allclose(resumed.contacts["fn"], straight.contacts["fn"], rtol=0, atol=0)
+
+    damaged = Path(checkpoint_path(tmp_path, full))
+    damaged.parent.mkdir(parents=True, exist_ok=True)
+    damaged.write_bytes(b"not a checkpoint")
+    with pytest.warns(RuntimeWarning, match="could not resume from .*started the run afresh"):
+        fresh = _run_with_checkpoint(pipeline_runner, full, tmp_path)
+    assert Path(str(damaged) + ".stale").read_bytes() == b"not a checkpoint"
+    assert_allclose(fresh.positions, straight.positions, rtol=0, atol=0)
