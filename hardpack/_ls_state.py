@@ -25,16 +25,11 @@ neighbour_capacity     int             neighbour-list slots per particle (grown 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
-import h5py
 import numpy as np
 
-from .atomic import atomic_path
-
-STATE_FORMAT = "coordinon.ls_state"
-STATE_VERSION = 1
+from .checkpoint import CheckpointError, read_checkpoint, write_checkpoint
 
 
 @dataclass
@@ -72,53 +67,37 @@ class LSState:
 
 
 def save_state(state: LSState, path) -> None:
-    """Write ``state`` to ``path`` (HDF5) atomically: the checkpoint is complete or absent."""
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = STATE_FORMAT
-            f.attrs["format_version"] = STATE_VERSION
-            for key in ("positions", "velocities", "diameters", "box"):
-                f.create_dataset(key, data=np.asarray(getattr(state, key)))
-            f.create_dataset(
-                "pressure_history", data=np.asarray(state.pressure_history, dtype=np.float64).reshape(-1, 4)
-            )
-            scalars = dict(
-                sigma=state.sigma,
-                time=state.time,
-                collisions=int(state.collisions),
-                wall_time_s=state.wall_time_s,
-                stop_reason=state.stop_reason,
-                sigma_start=state.sigma_start,
-                neighbour_capacity=int(state.neighbour_capacity),
-                params=state.params,
-            )
-            f.attrs["json"] = json.dumps(scalars)
+    """Write ``state`` to ``path`` atomically, in the shared checkpoint layout
+    (:mod:`hardpack.checkpoint`, stage ``"ls"``): the checkpoint is complete or absent."""
+    arrays = {key: np.asarray(getattr(state, key)) for key in ("positions", "velocities", "diameters", "box")}
+    arrays["pressure_history"] = np.asarray(state.pressure_history, dtype=np.float64).reshape(-1, 4)
+    header = dict(
+        sigma=state.sigma,
+        time=state.time,
+        collisions=int(state.collisions),
+        wall_time_s=state.wall_time_s,
+        stop_reason=state.stop_reason,
+        sigma_start=state.sigma_start,
+        neighbour_capacity=int(state.neighbour_capacity),
+        params=state.params,
+    )
+    write_checkpoint(path, "ls", arrays, header)
 
 
 def load_state(path) -> LSState:
-    """Read a checkpoint written by :func:`save_state`."""
+    """Read a checkpoint written by :func:`save_state`.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    ValueError
+        (:class:`hardpack.checkpoint.CheckpointError`) Not an LS checkpoint of this layout and
+        version, or damaged; the message names the file and says to start afresh (``--force``).
+    """
+    fix = "start afresh (--force)"
+    arrays, s = read_checkpoint(path, "ls", fix=fix)
     try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise ValueError(f"checkpoint {path}: not readable as HDF5 ({exc})") from None
-    with f:
-        fmt = f.attrs.get("format")
-        if isinstance(fmt, bytes):
-            fmt = fmt.decode()
-        version = f.attrs.get("format_version")
-        if fmt != STATE_FORMAT or not isinstance(version, (int, np.integer)) or int(version) != STATE_VERSION:
-            raise ValueError(
-                f"checkpoint {path}: not an LS checkpoint of version {STATE_VERSION} "
-                f"(format={fmt!r}, format_version={version!r}); start afresh (--force)"
-            )
-        try:
-            s = json.loads(f.attrs["json"])
-            hist = f["pressure_history"][...]
-            arrays = {k: f[k][...] for k in ("positions", "velocities", "diameters", "box")}
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(
-                f"checkpoint {path}: incomplete or damaged ({type(exc).__name__}: {exc}); start afresh (--force)"
-            ) from None
         return LSState(
             positions=arrays["positions"],
             velocities=arrays["velocities"],
@@ -127,10 +106,13 @@ def load_state(path) -> LSState:
             sigma=float(s["sigma"]),
             time=float(s["time"]),
             collisions=int(s["collisions"]),
-            pressure_history=[list(r) for r in hist],
+            pressure_history=[list(r) for r in arrays["pressure_history"]],
             params=dict(s["params"]),
             wall_time_s=float(s["wall_time_s"]),
             stop_reason=s["stop_reason"],
             sigma_start=float(s["sigma_start"]),
             neighbour_capacity=int(s["neighbour_capacity"]),
         )
+    except (KeyError, TypeError, ValueError) as exc:
+        what = f"{type(exc).__name__}: {exc}"
+        raise CheckpointError(f"checkpoint {path}: incomplete or damaged ({what}); {fix}") from None
