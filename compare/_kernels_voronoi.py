@@ -15,7 +15,7 @@ Parallel kernels (``prange`` over cells: :func:`cell_volumes`, :func:`ray_length
 :func:`halfspace_volumes_both`, :func:`face_vectors`, :func:`plane_rows`) do per cell or
 row exactly the arithmetic of their serial counterparts (:func:`naive_cell_volumes`,
 :func:`halfspace_volumes`, the numpy expressions named in the docstrings), so the results are
-the same bits for any thread count; tests/compare/test_compare_kernels_voronoi.py checks it.
+the same bits for any thread count; tests/compare_tests/test_compare_kernels_voronoi.py checks it.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def cell_volumes(start, unit, offset, dirs, weights):
     directions (vectorised over ŝ_k).  Every ρ_i(ŝ_k) is the minimum of the same
     ``offset/(ŝ·r̂)`` values as in :func:`naive_cell_volumes` (the serial reference)
     and the sum over k runs in the same order, so the results are the same bits
-    (checked by tests/compare/test_compare_kernels_voronoi.py).  Parameters and returns as there.
+    (checked by tests/compare_tests/test_compare_kernels_voronoi.py).  Parameters and returns as there.
     """
     n = start.shape[0] - 1
     k = dirs.shape[0]

@@ -68,7 +68,7 @@ def parameter_vector(engine, params) -> np.ndarray:
     elif mode == "tsuji":
         # Tsuji et al. (1992): η = α(e) √(m* k) δ^{1/4} with F_n = k δ^{3/2}, i.e.
         # α √(m* F_n/δ) = α √(m* (2/3) k_n) in terms of the kernel's k_n = dF_n/dδ
-        # (the convention of LAMMPS' `damping tsuji`; tests/relax/test_relax_lammps.py)
+        # (the convention of LAMMPS' `damping tsuji`; tests/relax_tests/test_relax_lammps.py)
         prm[K.P_DAMP] = tsuji_alpha(e) * math.sqrt(2.0 / 3.0)
     prm[K.P_XT] = float(params.get("effects.friction.tangential_damping", 1.0))
     prm[K.P_MUR] = float(params.get("effects.rolling.mu_r", 0.0))

@@ -32,7 +32,7 @@ contiguous index blocks, one per thread; rows of a half list hold j > i):
 
 The contact law is the serial loop's own ``pair_gap``, ``forget_history`` and ``pair_law``, imported from the serial
 loop's generated module of the same flags and inlined here; what differs is only the
-order of the accumulations, which follows the serial loop's (``tests/relax/test_relax_threads.py``
+order of the accumulations, which follows the serial loop's (``tests/relax_tests/test_relax_threads.py``
 compares the two kernels bit for bit on every effect set).  The kernels' arguments are the
 named tuples of :mod:`relax._kernels_step` and :class:`relax._kernels_pairs.CrossPairs`,
 :class:`relax._kernels_pairs.PairScratch`; inside a parallel function their arrays are

@@ -382,7 +382,7 @@ def test_wrap_into_is_the_relax_wrap(rng):
         # machine code is what the cache keeps.  The difference is below ε|v| (the product's
         # rounding); relax uses the wrapped copy only to bin grains into cells for its neighbour
         # list, whose skin absorbs it, and its runs are bit-identical across thread counts
-        # (tests/relax/test_relax_threads.py, benchmarks/bit_identity.py).
+        # (tests/relax_tests/test_relax_threads.py, benchmarks/bit_identity.py).
         tol = 4 * np.finfo(float).eps * np.abs(x).max()
         for got in (out, par):
             np.testing.assert_allclose(got, ref, rtol=0, atol=tol)
