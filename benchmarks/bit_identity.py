@@ -84,6 +84,8 @@ def cases(tmp: Path):
         "rcp-line", '[effects.background_damping]\ntranslational = "1e3 1/s"\nrotational = "1e3 1/s"\n', tmp
     )
     n300 = DATA / "ls_n300_s1.h5"
+    tsuji = tmp / "rcp-tsuji.toml"
+    tsuji.write_text((SCENES / "rcp-line.toml").read_text().replace('damping = "restitution"', 'damping = "tsuji"', 1))
     return {
         "ls_n300_s1_command": ls(n=300, seed=1, growth_rate=0.02, stop_pressure=1e12),
         "ls_n1000_poly0.1_s3_p1e8": ls(n=1000, seed=3, polydispersity=0.1, growth_rate=0.05, stop_pressure=1e8),
@@ -103,6 +105,8 @@ def cases(tmp: Path):
         "relax_rcp_mu0.3_n2000_threads2": rx(
             SCENES / "rcp-line.toml", DATA / "ls_n2000_s2.h5", mu=0.3, max_steps=2000, threads=2
         ),
+        "relax_rcp_tsuji_mu0.3_n2000_threads1": rx(tsuji, DATA / "ls_n2000_s2.h5", mu=0.3, max_steps=2000, threads=1),
+        "relax_rcp_tsuji_mu0.3_n2000_threads2": rx(tsuji, DATA / "ls_n2000_s2.h5", mu=0.3, max_steps=2000, threads=2),
     }
 
 
