@@ -109,13 +109,46 @@ def cross_structure(start, nbj, nblk):
 
 
 @njit(**JIT_PAR)
-def cross_pass(m, g, nl, law, cross, work):
-    """Evaluate the cross pairs of every block (in parallel over blocks) into the scratch slots."""
-    x, v, w, _, _, _, _, box = m
-    R, inv_m, sq_inv_m, _ = g
-    nbj, nbs, hist = nl.nbj, nl.nbs, nl.hist
-    cstart, ck, crow = cross.cstart, cross.ck, cross.crow
-    con, cf, ct, cm, cs, _, _, _, _, bov = work
+def cross_pass(
+    x,
+    v,
+    w,
+    R,
+    inv_m,
+    sq_inv_m,
+    box,
+    nbj,
+    nbs,
+    hist,
+    estar,
+    g8,
+    mu,
+    cdamp,
+    xt,
+    mur,
+    weps,
+    hdt,
+    cstart,
+    ck,
+    crow,
+    con,
+    cf,
+    ct,
+    cm,
+    cs,
+    bov,
+):
+    """Evaluate the cross pairs of every block (in parallel over blocks) into the scratch slots.
+
+    Flat arguments on purpose (the one kernel here without the named tuples): given its arrays
+    through ``Motion``/``Grains``/``NeighbourList`` tuples, the same inlined :func:`pair_law`
+    compiled to other multiply-add contractions than in the serial loop, and 1640 of 3132 cross
+    contacts of an N = 2000 packing got |F_n| one ulp off (found by the slow thread tests with
+    raw engines, whose unsorted grains make half the pairs cross pairs; passing only the law's
+    scalars flat did not help, passing the arrays flat did).  ``block_pass`` gives the serial
+    bits with the tuples.
+    """
+    law = (estar, g8, mu, cdamp, xt, mur, weps, hdt)
     nblk = cstart.shape[0] - 1
     for b in prange(nblk):
         maxov = 0.0
@@ -437,7 +470,38 @@ def pair_forces(m, g, nl, law, cross, work, want_sums):
     the same arguments but the records, the same results bit for bit; plus the block structure of
     :func:`cross_structure`, the scratch of :func:`work_arrays` and ``want_sums``: when False the
     virial and Σ F_n returned are 0 (not needed at this step)."""
-    cross_pass(m, g, nl, law, cross, work)
+    con, cf, ct, cm, cs, _, _, _, _, bov = work
+    estar, g8, mu, cdamp, xt, mur, weps, hdt = law
+    # flat: see cross_pass
+    cross_pass(
+        m.x,
+        m.v,
+        m.w,
+        g.R,
+        g.inv_m,
+        g.sq_inv_m,
+        m.box,
+        nl.nbj,
+        nl.nbs,
+        nl.hist,
+        estar,
+        g8,
+        mu,
+        cdamp,
+        xt,
+        mur,
+        weps,
+        hdt,
+        cross.cstart,
+        cross.ck,
+        cross.crow,
+        con,
+        cf,
+        ct,
+        cm,
+        cs,
+        bov,
+    )
     block_pass(m, g, nl, law, cross, work, want_sums)
     blk = cross.blk
     start = nl.start
