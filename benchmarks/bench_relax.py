@@ -49,7 +49,6 @@ import ctypes
 import json
 import math
 import os
-import platform
 import sys
 import tempfile
 import time
@@ -63,6 +62,8 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _machine import machine  # noqa: E402  (benchmarks/_machine.py: the machine record of every benchmark JSON)
 
 from hardpack import read  # noqa: E402
 from hardpack.atomic import atomic_path  # noqa: E402
@@ -72,21 +73,6 @@ from relax.material import Material  # noqa: E402
 
 MAT = Material()
 E_RESTITUTION = 0.5
-
-
-def machine() -> dict:
-    import numba
-
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "loadavg_1_5_15": list(os.getloadavg()),
-        "python": sys.version.split()[0],
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-    }
 
 
 def packing(n: int) -> Packing:
@@ -345,39 +331,65 @@ def threads_packing(n: int) -> Packing:
     return Packing(p.positions, p.radii * 1.001, p.box)
 
 
+def mu_rows(n: int, p: Packing, timings, line) -> list[dict]:
+    """One row per μ in (0, 0.5) at the common fixed time step of ``p``, each printed as it is done.
+
+    Parameters
+    ----------
+    n : int
+        The size asked for (the row's ``N``).
+    p : Packing
+        Its packing (radii already inflated).
+    timings : callable
+        ``timings(mu, dt_red, dt_s)`` -> dict of the timings (relax, LAMMPS), merged into the row
+        between ``dt_s`` and ``loadavg_1``; ``dt_red`` in τ, ``dt_s`` in s.
+    line : callable
+        ``line(row)`` -> the table line printed for the row.
+
+    Returns
+    -------
+    list of dict
+        Keys ``N, phi, mu, dt_s``, those of ``timings``, ``loadavg_1``.
+    """
+    dt_red = time_step_red(p)
+    dt_s = dt_red * MAT.time_unit_s(MAT.length_scale_m(float(p.radii.mean())))
+    rows = []
+    for mu in (0.0, 0.5):
+        timed = timings(mu, dt_red, dt_s)
+        row = {"N": n, "phi": p.packing_fraction, "mu": mu, "dt_s": dt_s, **timed, "loadavg_1": os.getloadavg()[0]}
+        rows.append(row)
+        print(line(row), flush=True)
+    return rows
+
+
 def threads_table(sizes, reps: int) -> dict:
+    f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
+
+    def line(row):
+        r, lmp = row["relax"], row["lammps"]
+        return (
+            f"N={row['N']:6d} mu={row['mu']:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
+            f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}, "
+            f"bits equal {r[2]['bit_identical_to_threads_1']})  LAMMPS granular np1 {f(lmp['granular_np1'])} "
+            f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
+            f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})"
+        )
+
     rows = []
     for n in sizes:
         p = threads_packing(n)
         steps = max(100, int(2e7 / n))
-        dt_red = time_step_red(p)
-        dt_s = dt_red * MAT.time_unit_s(MAT.length_scale_m(float(p.radii.mean())))
-        for mu in (0.0, 0.5):
+
+        def timings(mu, dt_red, dt_s, p=p, steps=steps):
             r = bench_relax_threads(p, mu, steps, dt_red, reps=reps)
             lmp = {
                 f"{style}_np{k}": bench_lammps_mpi(p, mu, steps, dt_s, style, k)
                 for style in ("granular", "legacy")
                 for k in (1, 2)
             }
-            row = {
-                "N": n,
-                "phi": p.packing_fraction,
-                "mu": mu,
-                "dt_s": dt_s,
-                "relax": r,
-                "lammps": lmp,
-                "loadavg_1": os.getloadavg()[0],
-            }
-            rows.append(row)
-            f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
-            print(
-                f"N={n:6d} mu={mu:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
-                f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}, "
-                f"bits equal {r[2]['bit_identical_to_threads_1']})  LAMMPS granular np1 {f(lmp['granular_np1'])} "
-                f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
-                f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})",
-                flush=True,
-            )
+            return {"relax": r, "lammps": lmp}
+
+        rows += mu_rows(n, p, timings, line)
     return {"rows": rows}
 
 
@@ -475,33 +487,27 @@ def main(argv=None) -> int:
         "material": MAT.__dict__,
         "note": "one core; the machine is shared with other jobs (see loadavg); fixed common time step",
     }
+    fmt = lambda d: f"{d['particle_steps_per_s']:.3g}" if "particle_steps_per_s" in d else "n/a"  # noqa: E731
+
+    def line(row):
+        return (
+            f"N={row['N']:6d} phi={row['phi']:.3f} mu={row['mu']:3.1f}  relax {fmt(row['relax']):>9}  "
+            f"LAMMPS granular {fmt(row['lammps_granular']):>9}  legacy {fmt(row['lammps_legacy']):>9}  "
+            f"particle-steps/s  (load {os.getloadavg()[0]:.1f})"
+        )
+
     for n in sizes:
         p = packing(n)
         steps = args.steps or (2000 if args.quick else max(500, int(4e7 / n / 4)))
-        dt_red = time_step_red(p)
-        dt_s = dt_red * MAT.time_unit_s(MAT.length_scale_m(float(p.radii.mean())))
-        for mu in (0.0, 0.5):
-            r = bench_relax(p, mu, steps, dt_red)
-            g = bench_lammps(p, mu, steps, dt_s, "granular")
-            leg = bench_lammps(p, mu, steps, dt_s, "legacy")
-            row = {
-                "N": n,
-                "phi": p.packing_fraction,
-                "mu": mu,
-                "dt_s": dt_s,
-                "relax": r,
-                "lammps_granular": g,
-                "lammps_legacy": leg,
-                "loadavg_1": os.getloadavg()[0],
+
+        def timings(mu, dt_red, dt_s, p=p, steps=steps):
+            return {
+                "relax": bench_relax(p, mu, steps, dt_red),
+                "lammps_granular": bench_lammps(p, mu, steps, dt_s, "granular"),
+                "lammps_legacy": bench_lammps(p, mu, steps, dt_s, "legacy"),
             }
-            rows.append(row)
-            fmt = lambda d: f"{d['particle_steps_per_s']:.3g}" if "particle_steps_per_s" in d else "n/a"  # noqa: E731
-            print(
-                f"N={n:6d} phi={p.packing_fraction:.3f} mu={mu:3.1f}  relax {fmt(r):>9}  "
-                f"LAMMPS granular {fmt(g):>9}  legacy {fmt(leg):>9}  particle-steps/s  "
-                f"(load {os.getloadavg()[0]:.1f})",
-                flush=True,
-            )
+
+        rows += mu_rows(n, p, timings, line)
     for n in sizes:
         a = [r for r in rows if r["N"] == n]
         ratio = a[1]["relax"]["cpu_s"] / a[0]["relax"]["cpu_s"]

@@ -1,28 +1,30 @@
-"""Rate-limited progress lines on stderr (at most one every ``interval`` seconds)."""
+"""Rate-limited progress lines on stderr (at most one every ``interval`` seconds), ``prefix: message (t s)``.
+
+The timing and the quiet flag are :class:`hardpack.progress.ProgressPrinter`'s; this adds the
+line format of the compare stage (a prefix and the seconds since the start).
+"""
 
 from __future__ import annotations
 
-import sys
 import time
 
+from hardpack.progress import ProgressPrinter
 
-class Progress:
-    """Print ``prefix: message`` to stderr when ``interval`` s have passed since the last line.
+
+class Progress(ProgressPrinter):
+    """Print ``prefix: message (t s)`` to stderr when ``interval`` s have passed since the last line.
 
     ``enabled=False`` silences it; ``force=True`` in :meth:`say` prints regardless of the interval.
+    ``t`` is the wall time since the object was made, s.
     """
 
     def __init__(self, prefix: str, enabled: bool = True, interval: float = 2.0):
+        super().__init__(interval, enabled=enabled)
         self.prefix = prefix
-        self.enabled = enabled
-        self.interval = interval
-        self._t0 = time.perf_counter()
-        self._last = self._t0
 
     def say(self, message: str, force: bool = False) -> None:
         if not self.enabled:
             return
         now = time.perf_counter()
-        if force or now - self._last >= self.interval:
-            print(f"{self.prefix}: {message} ({now - self._t0:.1f} s)", file=sys.stderr, flush=True)
-            self._last = now
+        if self.due(now, force=force):
+            self.print(f"{self.prefix}: {message} ({self.elapsed(now):.1f} s)")

@@ -11,9 +11,10 @@ import math
 
 import numpy as np
 
-from ._ls_params import OVERLAP_TOL, _check_count, _check_finite_positive
+from ._ls_params import OVERLAP_TOL, _check_count
 from ._ls_state import LSState
 from .box import as_box
+from .validate import check_positive
 
 
 def _images_pairs(pos, radii, box, max_gap_abs):
@@ -98,7 +99,7 @@ def _make_diameters(n, radii, polydispersity, size_ratio, rng):
     n = int(n)
     _check_count("n", n)
     if size_ratio is not None:
-        sr = _check_finite_positive("size_ratio", size_ratio)
+        sr = check_positive("size_ratio", size_ratio)
         if sr < 1:
             raise ValueError(f"size_ratio: the large/small diameter ratio must be ≥ 1, got {size_ratio!r}")
         if polydispersity:
@@ -107,7 +108,7 @@ def _make_diameters(n, radii, polydispersity, size_ratio, rng):
         d[: n // 2] = sr
         rng.shuffle(d)
     elif polydispersity:
-        pd = _check_finite_positive("polydispersity", polydispersity, allow_zero=True)
+        pd = check_positive("polydispersity", polydispersity, allow_zero=True)
         if pd >= 1:
             raise ValueError(f"polydispersity: std/mean of the diameters must be < 1, got {polydispersity!r}")
         # log-normal diameters with mean 1 and std pd (always positive)
@@ -189,7 +190,7 @@ def init(
         phi0 = float(np.pi / 6 * np.sum(a**3) / np.prod(L))
         phi_init_used = phi0
     else:
-        pi = _check_finite_positive("phi_init", phi_init)
+        pi = check_positive("phi_init", phi_init, required=True)
         if pi > 0.35:
             raise ValueError(
                 f"phi_init: random sequential addition cannot reach {phi_init!r} reliably; "

@@ -1,4 +1,4 @@
-"""Parameters of the LS generator: defaults, limits, internal constants, and the number checks.
+"""Parameters of the LS generator: defaults, limits, internal constants, and the range checks.
 
 The public names (``DEFAULT_GROWTH_RATE``, ``MAX_GROWTH_RATE``, ``STOP_REASONS``, ``MAX_N``, ``SKIN``)
 are re-exported by :mod:`hardpack.generator`.
@@ -7,6 +7,8 @@ are re-exported by :mod:`hardpack.generator`.
 from __future__ import annotations
 
 import math
+
+from .validate import as_number, check_positive
 
 #: Default growth rate γ = d ln σ / dt.  Chosen from the tables in docs/generator.md: at 0.02
 #: (spheropack's default too) equal spheres jam at φ ≈ 0.641 (random close packing) and N=10^4
@@ -46,28 +48,13 @@ EVENTS_PER_SPHERE = 1000
 
 
 # ---------------------------------------------------------------- validation
-def _check_finite_positive(name, value, allow_zero=False, allow_none=True):
-    if value is None:
-        if allow_none:
-            return None
-        raise ValueError(f"{name}: required")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise ValueError(f"{name}: must be a finite number {'≥' if allow_zero else '>'} 0, got {value!r}")
-    return v
-
-
+# Plain numbers go through hardpack.validate.check_positive (``required=True``: a None the
+# caller may not give is a missing setting, ValueError); the growth rates add their range.
 def _check_growth_rate(name, value, allow_zero=True, allow_none=False):
     """A growth rate: a finite number in [0, MAX_GROWTH_RATE] (``name`` in the message)."""
     if value is None:
-        return _check_finite_positive(name, value, allow_none=allow_none)
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a number, got {value!r}") from None
+        return check_positive(name, value, allow_zero, allow_none=allow_none, required=True)
+    v = as_number(name, value)
     if not (0.0 <= v <= MAX_GROWTH_RATE) or (v == 0.0 and not allow_zero):  # NaN fails the first test
         lo = "[0" if allow_zero else "(0"
         raise ValueError(

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import signal
-import sys
 import threading
 import time as _time
 from collections import namedtuple
@@ -27,11 +26,12 @@ from ._ls_params import (
     EVENTS_PER_SPHERE,
     SKIN,
     WINDOW_GROWTH,
-    _check_finite_positive,
     _check_growth_rate,
 )
 from ._ls_state import LSState, save_state
 from .geometry import cell_counts, spatial_order
+from .progress import ProgressPrinter
+from .validate import check_positive
 
 
 def _kT(v):
@@ -268,27 +268,31 @@ def _stalled(state: LSState, plan: _Plan, t_fin, checkpoint) -> RuntimeError:
 
 
 class _Progress:
-    """Progress lines on stderr, or a callback ``progress(state, rate)``, every ~2 s."""
+    """Progress lines on stderr, or a callback ``progress(state, rate)``, every ~2 s.
+
+    When a line is due is :class:`hardpack.progress.ProgressPrinter`'s to say; ``rate`` is the
+    collisions per wall second since the last line.
+    """
 
     def __init__(self, progress, state: LSState, now):
         self.progress = progress
-        self.last = now
+        self.printer = ProgressPrinter(2.0, enabled=bool(progress), start=now)
         self.coll = state.collisions
 
     def emit(self, state: LSState, now, force=False):
-        if not self.progress or (not force and now - self.last < 2.0):
+        if not self.progress:
             return
-        rate = (state.collisions - self.coll) / max(now - self.last, 1e-9)
+        since = now - self.printer.last
+        if not self.printer.due(now, force=force):
+            return
+        rate = (state.collisions - self.coll) / max(since, 1e-9)
         if callable(self.progress):
             self.progress(state, rate)
         else:
-            print(
+            self.printer.print(
                 f"LS: {state.collisions:>13,d} collisions  {rate:10.3e} coll/s  phi={state.phi:.6f}  "
-                f"p={state.reduced_pressure:.4e}",
-                file=sys.stderr,
-                flush=True,
+                f"p={state.reduced_pressure:.4e}"
             )
-        self.last = now
         self.coll = state.collisions
 
 
@@ -308,15 +312,15 @@ def _settings(
 ) -> _Settings:
     """Check the arguments of :func:`run` (naming the bad one) and collect them."""
     gamma = _check_growth_rate("growth_rate", growth_rate)
-    stop_p = _check_finite_positive("stop_pressure", stop_pressure, allow_none=False)
+    stop_p = check_positive("stop_pressure", stop_pressure, required=True)
     gamma_final = (
         gamma
         if final_growth_rate is None
         else _check_growth_rate("final_growth_rate", final_growth_rate, allow_zero=False)
     )
-    _check_finite_positive("final_pressure", final_pressure, allow_none=False)
+    check_positive("final_pressure", final_pressure, required=True)
     if target_phi is not None:
-        tp = _check_finite_positive("target_phi", target_phi)
+        tp = check_positive("target_phi", target_phi)
         if tp <= state.phi:
             raise ValueError(f"target_phi: {tp} is not above the current φ={state.phi:.6f}; give a larger value")
         if gamma == 0:

@@ -26,7 +26,8 @@ The driver has one shape (jax-md/HOOMD style)::
 and :func:`generate` does all three, with checkpointing.
 
 The pieces live in private modules, re-exported here under their old names:
-:mod:`hardpack._ls_params` (defaults, limits, number checks),
+:mod:`hardpack._ls_params` (defaults, limits, the growth-rate check; the other
+number checks are :func:`hardpack.validate.check_positive`),
 :mod:`hardpack._ls_init` (:func:`init`, :func:`max_overlap`),
 :mod:`hardpack._ls_run` (:func:`run`: window planning, the kernel call, commits, stops),
 :mod:`hardpack._ls_state` (:class:`LSState`, checkpoints), and the numba event
@@ -53,13 +54,13 @@ from ._ls_params import (  # noqa: F401
     STOP_REASONS,
     WINDOW_GROWTH,
     _check_count,
-    _check_finite_positive,
     _check_growth_rate,
 )
 from ._ls_run import _capacity, _cell_order, _grid, _kT, _Signals, run  # noqa: F401
 from ._ls_state import LSState, load_state, save_state
 from ._version import __version__
 from .packing import Packing
+from .validate import check_positive
 
 __all__ = [
     "generate",
@@ -157,14 +158,14 @@ def generate(
     """
     gamma = _check_growth_rate("growth_rate", growth_rate)
     _check_growth_rate("final_growth_rate", final_growth_rate, allow_zero=False, allow_none=True)
-    stop_p = _check_finite_positive("stop_pressure", stop_pressure, allow_none=False)
-    _check_finite_positive("final_pressure", final_pressure, allow_none=False)
+    stop_p = check_positive("stop_pressure", stop_pressure, required=True)
+    check_positive("final_pressure", final_pressure, required=True)
     if stop_p <= 1.0:
         raise ValueError(
             f"stop_pressure: the reduced pressure of any hard-sphere system exceeds 1; got {stop_pressure!r}"
         )
     if target_phi is not None:
-        tp = _check_finite_positive("target_phi", target_phi)
+        tp = check_positive("target_phi", target_phi)
         mono = radii is None and not polydispersity and size_ratio is None
         if tp >= 1.0 or (mono and tp > FCC_PHI):
             raise ValueError(
@@ -175,8 +176,8 @@ def generate(
     if max_collisions is not None:
         if isinstance(max_collisions, bool) or int(max_collisions) != max_collisions or max_collisions < 0:
             raise ValueError(f"max_collisions: expected a non-negative integer, got {max_collisions!r}")
-    _check_finite_positive("max_time", max_time)
-    _check_finite_positive("checkpoint_interval", checkpoint_interval, allow_none=False)
+    check_positive("max_time", max_time, allow_none=True)
+    check_positive("checkpoint_interval", checkpoint_interval, required=True)
     if resume:
         if checkpoint is None or not Path(checkpoint).exists():
             raise FileNotFoundError(f"resume: checkpoint {checkpoint!r} does not exist; run without resume")

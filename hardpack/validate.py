@@ -10,7 +10,28 @@ import math
 import re
 
 
-def check_positive(name: str, value, allow_zero: bool = False, *, allow_none: bool = False):
+def as_number(name: str, value) -> float:
+    """``float(value)``, or a TypeError that names the field.
+
+    Parameters
+    ----------
+    name : str
+        The field, first word of the message.
+    value : object
+        Anything ``float()`` accepts.
+
+    Raises
+    ------
+    TypeError
+        If ``float()`` refuses ``value`` (None included).
+    """
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a number, got {value!r}") from None
+
+
+def check_positive(name: str, value, allow_zero: bool = False, *, allow_none: bool = False, required: bool = False):
     """A finite number > 0 (or ≥ 0), as a float.
 
     Parameters
@@ -23,6 +44,10 @@ def check_positive(name: str, value, allow_zero: bool = False, *, allow_none: bo
         Accept 0.
     allow_none : bool
         Accept ``None`` (returned as is: "not given").
+    required : bool
+        Where None is not allowed, refuse it as a missing setting (ValueError
+        ``"<name>: required ..."``) rather than as a value of the wrong type (TypeError):
+        the keyword arguments of :func:`hardpack.generate`, whose None means "not given".
 
     Returns
     -------
@@ -31,18 +56,18 @@ def check_positive(name: str, value, allow_zero: bool = False, *, allow_none: bo
     Raises
     ------
     TypeError
-        If ``value`` is not a number (None included, unless allowed).
+        If ``value`` is not a number (None included, unless allowed or ``required``).
     ValueError
-        If it is NaN, infinite, negative or zero (unless allowed).
+        If it is NaN, infinite, negative or zero (unless allowed), or None and ``required``.
     """
-    if value is None and allow_none:
-        return None
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a number, got {value!r}") from None
+    bound = ">= 0" if allow_zero else "> 0"
+    if value is None:
+        if allow_none:
+            return None
+        if required:
+            raise ValueError(f"{name}: required; give a finite number {bound}")
+    v = as_number(name, value)
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name}: must be finite and {bound}, got {value!r}")
     return v
 

@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import contextlib
 import signal
-import sys
 import threading
 import time
 from pathlib import Path
 
 from hardpack.packing import Packing
+from hardpack.progress import ProgressPrinter, say
 
 from .engine import Engine
 from .state import CHUNK_STEPS, PHI_MAX, RelaxState, init, load_checkpoint, save_checkpoint, to_packing
@@ -129,11 +129,6 @@ def _check_invariants(engine: Engine, phi_max: float) -> None:
         )
 
 
-def _say(msg: str, progress: bool) -> None:
-    if progress:
-        print(msg, file=sys.stderr, flush=True)
-
-
 def _trace_row(state: RelaxState, fr: float, ke_ratio: float) -> dict:
     """One chunk boundary of ``trace`` (see :func:`run`)."""
     engine = state.engine
@@ -212,7 +207,8 @@ def advance(
         state.wall_time_s = base + now - t0
         return now
 
-    last_pr = last_ck = t0
+    shown = ProgressPrinter(stop.progress_interval, enabled=progress, start=t0)
+    last_ck = t0
     converged, reason = False, "max_steps"
     with _deferred_signals() as pending:
         try:
@@ -237,9 +233,8 @@ def advance(
                 if state.wall_time_s > max_wall:
                     reason = "max_wall_time"
                     break
-                if now - last_pr >= stop.progress_interval:
-                    last_pr = now
-                    _say(_progress_line(state, fr, ke_ratio), progress)
+                if shown.due(now):
+                    shown.print(_progress_line(state, fr, ke_ratio))
                 if checkpoint is not None and now - last_ck >= stop.checkpoint_interval:
                     last_ck = now
                     save_checkpoint(state, checkpoint)
@@ -353,7 +348,7 @@ def run(
         state, max_steps=max_steps, max_wall_time=max_wall_time, checkpoint=checkpoint, progress=progress, trace=trace
     )
     out = to_packing(state)
-    _say(
+    say(
         f"relax: {reason} after {state.steps} steps, {state.wall_time_s:.1f} s: phi={out.packing_fraction:.5f} "
         f"Z={out.info['Z']:.4f} P={out.info['pressure']:.4g} Pa rattlers={out.info['n_rattlers']}",
         progress,

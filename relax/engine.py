@@ -4,8 +4,8 @@
 (see :mod:`relax.material`): positions in the input packing's length unit,
 masses in ρℓ³, forces in Gℓ², time in τ = ℓ√(ρ/G).  ``Engine.step(n)`` advances
 n time steps with the kernel compiled for the scene's effect set;
-``Engine.evaluate()`` returns the per-contact force network.  Checkpointing
-is "write the state" (:mod:`relax.checkpoint`).
+``Engine.evaluate()`` returns the per-contact force network (built by
+:mod:`relax._engine_tables`).  Checkpointing is "write the state" (:mod:`relax.checkpoint`).
 
 Array shapes (N grains, M neighbour-list capacity)
 --------------------------------------------------
@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from . import _engine_tables
 from . import _kernels_step as K
 from ._engine_prm import parameter_vector
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
@@ -399,22 +400,7 @@ class Engine:
         """
         self.rebuild()
         self.step(0, record=True)
-        on = np.flatnonzero(self.rec_on[: self.start[-1]])
-        rows = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(self.start))
-        i = rows[on]
-        j = self.nbj[on].astype(np.int64)
-        shift = self.nbs[on].astype(np.int32)
-        rij = self.x[j] + shift * self.box - self.x[i]
-        return {
-            "i": self.order[i],
-            "j": self.order[j],
-            "shift": shift,
-            "overlap": self.rec_ov[on].copy(),
-            "fn": self.rec_fn[on] * self.force_n,
-            "ft": self.rec_ft[on] * self.force_n,
-            "sliding": self.rec_slide[on].copy(),
-            "rij": rij,
-        }
+        return _engine_tables.contact_table(self)
 
     def wall_table(self) -> dict:
         """Per-grain contacts with the gravity walls at the last :meth:`evaluate` (input order).
@@ -427,24 +413,13 @@ class Engine:
             ``wall_contact`` (N, 2) bool, ``wall_overlap`` (N, 2, length unit),
             ``wall_fn`` and ``wall_ft`` (N, 2, 3, N: normal and tangential force on
             the grain from the wall), ``wall_sliding`` (N, 2) bool (|F_t| = μ F_n).
+
+        Raises
+        ------
+        ValueError
+            Without gravity walls, or before the first :meth:`evaluate`.
         """
-        if not self.grav:
-            raise ValueError("wall_table: this scene has no walls (effects.gravity absent)")
-        if self.rec_w.shape[0] != self.n:
-            raise ValueError("wall_table: no recorded forces; call evaluate() first")
-        r = self.to_input_order(self.rec_w)
-        fn = np.zeros((self.n, 2, 3))
-        fn[:, 0, 2] = r[:, 0, 2]
-        fn[:, 1, 2] = -r[:, 1, 2]
-        ft = np.zeros((self.n, 2, 3))
-        ft[:, :, :2] = r[:, :, 3:5]
-        return {
-            "wall_contact": r[:, :, 0] > 0,
-            "wall_overlap": r[:, :, 1].copy(),
-            "wall_fn": fn * self.force_n,
-            "wall_ft": ft * self.force_n,
-            "wall_sliding": r[:, :, 5] > 0,
-        }
+        return _engine_tables.wall_table(self)
 
     def to_input_order(self, arr: np.ndarray) -> np.ndarray:
         """Per-grain array (internal order) -> input order."""

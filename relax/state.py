@@ -17,13 +17,13 @@ output's provenance and the checkpoint's fingerprint need of the input.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from hardpack.packing import Packing
+from hardpack.progress import say
 
 from ._threads import resolve_threads
 from .checkpoint import fingerprint, packing_digest, read_checkpoint, write_checkpoint
@@ -193,11 +193,6 @@ class RelaxState:
             "compression": self.compression.state(),
             "wall_time_s": self.wall_time_s,
         }
-
-
-def _say(msg: str, progress: bool) -> None:
-    if progress:
-        print(msg, file=sys.stderr, flush=True)
 
 
 def _validate_packing(packing: Packing, skin_rel: float) -> None:
@@ -374,7 +369,7 @@ def load_checkpoint(state: RelaxState, checkpoint, *, progress: bool = False) ->
     state.wall_before_s = float(header.get("wall_time_s", 0.0))
     state.wall_time_s += state.wall_before_s
     state.compression.restore(header.get("compression"))
-    _say(f"relax: resumed from {checkpoint} at step {state.engine.steps}", progress)
+    say(f"relax: resumed from {checkpoint} at step {state.engine.steps}", progress)
     return state
 
 

@@ -28,27 +28,19 @@ def test_output_name_pattern():
     assert output_name(s, 10.0) == Path("rcp-line_mu10.h5")
 
 
-def test_series_and_exit_status(tmp_path):
+def _coordinon_relax(*args):
+    """``coordinon relax scenes/rcp-line.toml ARGS`` through the installed entry point, output captured."""
     exe = Path(sys.executable).parent / "coordinon"
-    r = subprocess.run(
-        [
-            str(exe),
-            "relax",
-            str(ROOT / "scenes" / "rcp-line.toml"),
-            "--mu",
-            "0.5",
-            "--input",
-            str(LS),
-            "-o",
-            str(tmp_path / "a.h5"),
-            "--max-steps",
-            "50",
-            "-q",
-        ],
+    return subprocess.run(
+        [str(exe), "relax", str(ROOT / "scenes" / "rcp-line.toml"), *map(str, args)],
         capture_output=True,
         text=True,
         timeout=600,
     )
+
+
+def test_series_and_exit_status(tmp_path):
+    r = _coordinon_relax("--mu", "0.5", "--input", LS, "-o", tmp_path / "a.h5", "--max-steps", "50", "-q")
     assert r.returncode == 3, r.stderr  # not converged in 50 steps: says so
     assert "did NOT reach static equilibrium" in r.stderr
     assert read(tmp_path / "a.h5").info["converged"] is False
@@ -83,38 +75,14 @@ def test_series_and_exit_status(tmp_path):
 
 
 def test_threads_option(tmp_path):
-    exe = Path(sys.executable).parent / "coordinon"
-    r = subprocess.run(
-        [
-            str(exe),
-            "relax",
-            str(ROOT / "scenes" / "rcp-line.toml"),
-            "--mu",
-            "0.5",
-            "--input",
-            str(LS),
-            "-o",
-            str(tmp_path / "a.h5"),
-            "--max-steps",
-            "200",
-            "--threads",
-            "2",
-            "-q",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    r = _coordinon_relax(
+        "--mu", "0.5", "--input", LS, "-o", tmp_path / "a.h5", "--max-steps", "200", "--threads", "2", "-q"
     )
     assert r.returncode == 3, r.stderr
     from relax._threads import numba_pool
 
     assert read(tmp_path / "a.h5").info["threads"] == min(2, numba_pool())
-    r = subprocess.run(
-        [str(exe), "relax", str(ROOT / "scenes" / "rcp-line.toml"), "--threads", "0"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    r = _coordinon_relax("--threads", "0")
     assert r.returncode == 2 and "--threads" in r.stderr
 
 
