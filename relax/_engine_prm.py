@@ -75,6 +75,12 @@ def parameter_vector(engine, params) -> np.ndarray:
     prm[K.P_GBG] = float(params.get("effects.background_damping.translational", 0.0)) * tau
     prm[K.P_GROT] = float(params.get("effects.background_damping.rotational", 0.0)) * tau
     prm[K.P_ALPHA] = float(params.get("effects.local_damping.alpha", 0.0))
+    if "fire" in engine.effects:
+        prm[K.P_FIRE_A0] = float(params.get("effects.fire.alpha_start", 0.1))
+        prm[K.P_FIRE_FA] = float(params.get("effects.fire.f_alpha", 0.99))
+        prm[K.P_FIRE_NMIN] = float(params.get("effects.fire.n_min", 5))
+        prm[K.P_FIRE_A] = prm[K.P_FIRE_A0]
+        prm[K.P_FIRE_NPOS] = 0.0
     d = 2.0 * float(engine.R.mean())
     local = dict(params)
     if engine.servo:

@@ -62,6 +62,7 @@ _FLAGS = {
         ("LOCAL", "l"),
         ("SERVO", "s"),
         ("GRAV", "g"),
+        ("FIRE", "i"),
         ("PAR", "p"),
     ),
     "pairs": (("FRIC", "f"), ("ROLL", "r"), ("DMODE", "d"), ("REC", "c")),
@@ -168,7 +169,7 @@ def kernel_module(kind: str, **flags):
     ----------
     kind : {"step", "pairs", "ppairs"}
     **flags
-        Lower-case flag names: step ``fric, roll, dmode, bg, local, servo, grav, par``;
+        Lower-case flag names: step ``fric, roll, dmode, bg, local, servo, grav, fire, par``;
         pairs ``fric, roll, dmode, rec``; ppairs ``fric, roll, dmode``.
 
     Returns

@@ -55,11 +55,16 @@ import numpy as np
     P_TIME,
     P_PENDING,
     P_WEPS,
-) = range(20)
-N_PRM = 20
+    P_FIRE_A0,
+    P_FIRE_FA,
+    P_FIRE_NMIN,
+    P_FIRE_A,
+    P_FIRE_NPOS,
+) = range(25)
+N_PRM = 25
 # stats indices
-S_P, S_SUMFN, S_NC, S_OM2, S_NBUILD, S_MAXOV, S_EDOT, S_KE, S_STEPS, S_NEED, S_NWALL = range(11)
-N_STATS = 11
+S_P, S_SUMFN, S_NC, S_OM2, S_NBUILD, S_MAXOV, S_EDOT, S_KE, S_STEPS, S_NEED, S_NWALL, S_FIRE_RESETS = range(12)
+N_STATS = 12
 
 OK, OVERFLOW, NONFINITE = 0, 1, 2
 
@@ -122,7 +127,17 @@ class PairLaw(NamedTuple):
     hdt: float  #: time step of the tangential increment (τ; 0 at the first evaluation of a chunk)
 
 
-def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo: bool, grav: bool, par: bool = False):
+def make_chunk(
+    fric: bool,
+    roll: bool,
+    dmode: int,
+    bg: bool,
+    local: bool,
+    servo: bool,
+    grav: bool,
+    fire: bool = False,
+    par: bool = False,
+):
     """The chunk kernel for one effect set (generated, imported and cached on first use).
 
     Parameters
@@ -130,6 +145,9 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     fric, roll, bg, local, servo, grav : bool
         Friction (Mindlin + Coulomb), rolling resistance, background damping,
         Cundall local damping, pressure servo, gravity with z walls.
+    fire : bool
+        FIRE velocity mixing before every kick (Bitzek et al. 2006, at the kernel's own time step;
+        ``relax/_tpl_step.py: fire_mix``).
     dmode : int
         Normal damping: 0 none, 1 viscous (η = γ m*), 2 restitution / 3 tsuji
         (η = c √(m* k_n), c in ``prm[P_DAMP]``).
@@ -150,5 +168,5 @@ def make_chunk(fric: bool, roll: bool, dmode: int, bg: bool, local: bool, servo:
     from ._kernels_codegen import kernel_module
 
     return kernel_module(
-        "step", fric=fric, roll=roll, dmode=dmode, bg=bg, local=local, servo=servo, grav=grav, par=par
+        "step", fric=fric, roll=roll, dmode=dmode, bg=bg, local=local, servo=servo, grav=grav, fire=fire, par=par
     ).chunk

@@ -24,6 +24,11 @@ local_damping
     Cundall's local non-viscous damping: F_a -= α |F_a| sign(v_a) per component.
 pressure
     Isotropic servo on the box strain rate toward a target pressure.
+fire
+    FIRE relaxation (Bitzek et al. 2006): before every kick the velocities are turned toward
+    the forces, v ← (1 − a) v + a |v| F̂, and zeroed when the power F·v turns negative.
+    Not a physical force: a device for reaching static equilibrium in fewer steps (the RLP
+    line's default, docs/rlp-protocol.md).
 gravity
     Uniform gravity -g ẑ with flat Hertz walls at z = 0 and z = L_z (z is then not
     periodic); with friction the wall contacts have Mindlin springs and the Coulomb cap.
@@ -31,7 +36,7 @@ gravity
 
 from __future__ import annotations
 
-ALL_EFFECTS = ("hertz", "friction", "rolling", "background_damping", "local_damping", "pressure", "gravity")
+ALL_EFFECTS = ("hertz", "friction", "rolling", "background_damping", "local_damping", "pressure", "gravity", "fire")
 
 NORMAL_DAMPING = {"none": 0, "viscous": 1, "restitution": 2, "tsuji": 3}
 

@@ -137,6 +137,7 @@ class Engine:
             "local_damping" in self.effects,
             self.servo,
             self.grav,
+            "fire" in self.effects,
         )
         self.set_threads(threads)
         self.steps = 0
@@ -474,6 +475,11 @@ class Engine:
                 f"checkpoint: no {', '.join(missing)} (written by an older coordinon version); "
                 "delete it and run without resume"
             )
+        for name in ("prm", "stats"):  # their lengths change with the kernels' slots
+            if s[name].shape != getattr(self, name).shape:
+                raise ValueError(
+                    f"checkpoint: {name} of {s[name].shape[0]} entries, written by another coordinon version"
+                )
         for name in ("x", "v", "box", "prm", "stats", "box_ref", "xref", "f", "stiff"):
             getattr(self, name)[:] = s[name]
         if self.rot:

@@ -50,6 +50,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
     "effects.local_damping": {"alpha": ("float", 0.7)},
     "effects.pressure": {"target": ("pressure", 1e5), "max_inertial_number": ("float", 1e-3), "gain": ("float", 1.0)},
     "effects.gravity": {"g": ("acceleration", 9.81)},
+    "effects.fire": {"alpha_start": ("float", 0.1), "f_alpha": ("float", 0.99), "n_min": ("int", 5)},
     "protocol": {
         "unjam_dphi": ("float", 0.005),
         "shake": ("float", 0.0),
@@ -97,6 +98,9 @@ _RANGES = {
     "effects.pressure.max_inertial_number": (0.0, 1.0, False, True, ""),
     "effects.pressure.gain": (0.0, math.inf, False, False, ""),
     "effects.gravity.g": (0.0, math.inf, True, False, ""),
+    "effects.fire.alpha_start": (0.0, 1.0, False, True, "FIRE's mixing a_start, in (0, 1] (Bitzek et al.: 0.1)"),
+    "effects.fire.f_alpha": (0.0, 1.0, False, True, "FIRE's decay of a, in (0, 1] (Bitzek et al.: 0.99)"),
+    "effects.fire.n_min": (0, 10**9, True, True, "FIRE's steps with F·v > 0 before a decays (Bitzek et al.: 5)"),
     "input.n": (2, math.inf, True, False, ""),
     "input.phi": (
         0.0,

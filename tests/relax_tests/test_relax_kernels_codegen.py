@@ -74,7 +74,7 @@ def test_fresh_cache_dir_compiles_once(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     first = _relax_kernels(_compiled(env))
     assert {
-        "_coordinon_kernel_step_f1r0d2b0l1s1g0p0.chunk",
+        "_coordinon_kernel_step_f1r0d2b0l1s1g0i0p0.chunk",
         "_coordinon_kernel_pairs_f1r0d2c0.pair_forces",
         "_coordinon_kernel_pairs_f1r0d2c1.pair_forces",
     } <= set(first)
@@ -82,7 +82,7 @@ def test_fresh_cache_dir_compiles_once(tmp_path):
     assert sorted(p.name for p in (tmp_path / "coordinon_kernels").glob("*.py")) == [
         "pairs_f1r0d2c0.py",
         "pairs_f1r0d2c1.py",
-        "step_f1r0d2b0l1s1g0p0.py",
+        "step_f1r0d2b0l1s1g0i0p0.py",
     ]
 
 
@@ -119,5 +119,5 @@ def test_a_changed_source_rewrites_the_generated_module(tmp_path, monkeypatch):
 
 def test_make_chunk_returns_the_generated_kernel():
     chunk = K.make_chunk(True, False, 2, False, True, True, False)
-    mod = sys.modules["_coordinon_kernel_step_f1r0d2b0l1s1g0p0"]
+    mod = sys.modules["_coordinon_kernel_step_f1r0d2b0l1s1g0i0p0"]
     assert chunk is mod.chunk and (mod.FRIC, mod.LOCAL, mod.SERVO, mod.BG, mod.GRAV) == (True, True, True, False, False)

@@ -5,7 +5,7 @@ the serial kernel's bit for bit -- positions, velocities, spins, forces, tangent
 statistics, the servo's box -- so a run may resume with another thread count.  The default
 suite runs the RCP-line scene (pressure servo, local damping, restitution damping) on the
 shipped N = 2000 packing at mu = 0 and mu = 0.5; the other effect sets (rolling, Tsuji damping,
-background damping, gravity walls) are `slow` (each compiles its own parallel kernel, ~1 min).
+background damping, FIRE, gravity walls) are `slow` (each compiles its own parallel kernel, ~1 min).
 """
 
 from __future__ import annotations
@@ -157,6 +157,12 @@ def _assert_same_engines(a, b):
             ("rolling",),
             0.0,
             dict(effects__hertz__damping="viscous", effects__hertz__gamma=1e5, effects__rolling__mu_r=0.05),
+        ),
+        # FIRE's sums run serially in grain order in the threaded kernel too
+        (
+            ("fire", "local_damping"),
+            0.5,
+            dict(effects__hertz__damping="restitution", effects__local_damping__alpha=0.7),
         ),
     ],
 )
