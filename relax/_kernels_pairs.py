@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hardpack._numba import JIT_FAST
+from hardpack._numba import JIT, JIT_FAST
 
 ONE = np.uint64(1)
 TWO = np.uint64(2)
@@ -62,6 +62,52 @@ class PairScratch(NamedTuple):
     bres: np.ndarray  #: (nblk, 4) per block: virial, Σ F_n, max δ/σ, max ω²
     bint: np.ndarray  #: (nblk, 2) int64 per block: contacts, (F_n, r) pairs stored
     bov: np.ndarray  #: (nblk,) max δ/σ of each block's cross pairs
+
+
+@njit(**JIT)
+def cross_structure(start, nbj, nblk):
+    """Blocks and cross pairs of a half list for ``nblk`` threads (see ``relax/_tpl_ppairs.py``'s docstring).
+
+    Returns
+    -------
+    relax._kernels_pairs.CrossPairs
+    """
+    n = start.shape[0] - 1
+    blk = np.empty(nblk + 1, np.int64)
+    for b in range(nblk + 1):
+        blk[b] = (b * n) // nblk
+    cstart = np.zeros(nblk + 1, np.int64)
+    for b in range(nblk):
+        hi = blk[b + 1]
+        c = 0
+        for k in range(start[blk[b]], start[hi]):
+            if nbj[k] >= hi:
+                c += 1
+        cstart[b + 1] = cstart[b] + c
+    nc = cstart[nblk]
+    ck = np.empty(nc, np.int64)
+    crow = np.empty(nc, np.int64)
+    inc_start = np.zeros(n + 1, np.int64)
+    for b in range(nblk):
+        hi = blk[b + 1]
+        c = cstart[b]
+        for i in range(blk[b], hi):
+            for k in range(start[i], start[i + 1]):
+                j = nbj[k]
+                if j >= hi:
+                    ck[c] = k
+                    crow[c] = i
+                    inc_start[j + 1] += 1
+                    c += 1
+    for i in range(n):
+        inc_start[i + 1] += inc_start[i]
+    fill = inc_start[:n].copy()
+    inc_c = np.empty(nc, np.int64)
+    for c in range(nc):
+        j = nbj[ck[c]]
+        inc_c[fill[j]] = c
+        fill[j] += 1
+    return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c)
 
 
 @njit(inline="always", **JIT_FAST)

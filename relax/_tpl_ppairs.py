@@ -51,7 +51,7 @@ from numba import njit, prange  # noqa: E402
 
 from hardpack._numba import JIT, JIT_FAST  # noqa: E402
 from relax._kernels_codegen import kernel_module  # noqa: E402
-from relax._kernels_pairs import ONE, THREE, TWO, CrossPairs, PairScratch  # noqa: E402
+from relax._kernels_pairs import ONE, THREE, TWO, PairScratch, cross_structure  # noqa: E402, F401 (re-exported)
 
 ROT = FRIC or ROLL
 JIT_PAR = dict(JIT_FAST, parallel=True)
@@ -60,52 +60,6 @@ grain_row = _pairs_module.grain_row
 pair_gap = _pairs_module.pair_gap
 forget_history = _pairs_module.forget_history
 pair_law = _pairs_module.pair_law
-
-
-@njit(**JIT)
-def cross_structure(start, nbj, nblk):
-    """Blocks and cross pairs of a half list for ``nblk`` threads (see the module docstring).
-
-    Returns
-    -------
-    relax._kernels_pairs.CrossPairs
-    """
-    n = start.shape[0] - 1
-    blk = np.empty(nblk + 1, np.int64)
-    for b in range(nblk + 1):
-        blk[b] = (b * n) // nblk
-    cstart = np.zeros(nblk + 1, np.int64)
-    for b in range(nblk):
-        hi = blk[b + 1]
-        c = 0
-        for k in range(start[blk[b]], start[hi]):
-            if nbj[k] >= hi:
-                c += 1
-        cstart[b + 1] = cstart[b] + c
-    nc = cstart[nblk]
-    ck = np.empty(nc, np.int64)
-    crow = np.empty(nc, np.int64)
-    inc_start = np.zeros(n + 1, np.int64)
-    for b in range(nblk):
-        hi = blk[b + 1]
-        c = cstart[b]
-        for i in range(blk[b], hi):
-            for k in range(start[i], start[i + 1]):
-                j = nbj[k]
-                if j >= hi:
-                    ck[c] = k
-                    crow[c] = i
-                    inc_start[j + 1] += 1
-                    c += 1
-    for i in range(n):
-        inc_start[i + 1] += inc_start[i]
-    fill = inc_start[:n].copy()
-    inc_c = np.empty(nc, np.int64)
-    for c in range(nc):
-        j = nbj[ck[c]]
-        inc_c[fill[j]] = c
-        fill[j] += 1
-    return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c)
 
 
 @njit(**JIT_PAR)
