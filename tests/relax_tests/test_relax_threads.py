@@ -195,3 +195,47 @@ def test_gravity_walls_give_the_serial_bits():
         b.step(300)
     assert a.stats[10] > 0 and a.stats[2] > 0  # wall and grain contacts by now (S_NWALL, S_NC)
     _assert_same_engines(a, b)
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_cross_pairs_of_an_unsorted_packing_give_the_serial_bits(data_small, mu):
+    # the pair loops themselves, serial and threaded (2 blocks), on the same state of an engine
+    # built from raw, unsorted grains: half of all contacts are then cross pairs (a cross pass that
+    # compiled its pair law differently put |F_n| one ulp off on half of them, 2026-12-16)
+    from relax import _kernels_step as K
+    from relax._kernels_codegen import kernel_module
+
+    p = read(data_small / "ls_n2000_s2.h5")
+    e = make_engine(p.positions, p.radii * 1.002, p.box, mu=mu, effects__hertz__damping="restitution")
+    e.v[:] = np.random.default_rng(3).normal(size=e.v.shape) * 1e-4
+    if e.rot:
+        e.w[:] = np.random.default_rng(4).normal(size=e.w.shape) * 1e-4
+        e.step(5)  # tangential springs in the history
+    fric = bool(e.fric)
+    law = K.PairLaw(*[float(e.prm[i]) for i in (K.P_ESTAR, K.P_G8, K.P_MU, K.P_DAMP, K.P_XT, K.P_MUR, K.P_WEPS)], 0.0)
+    out = []
+    for threaded in (False, True):
+        f, tq, stiff, hist = np.zeros_like(e.f), np.zeros_like(e.tq), np.zeros(e.n), e.hist.copy()
+        m = K.Motion(
+            e.x.reshape(-1), e.v.reshape(-1), e.w.reshape(-1), f.reshape(-1), tq.reshape(-1), stiff, e.hw, e.box
+        )
+        nl = K.NeighbourList(e.start, e.nbj, e.nbs.reshape(-1), hist.reshape(-1), e.xref, e.box_ref, e.periodic)
+        g = K.Grains(e.R, e.inv_m, e.sq_inv_m, e.inv_I)
+        if threaded:
+            par = kernel_module("ppairs", fric=fric, roll=False, dmode=2)
+            cross = par.cross_structure(e.start, e.nbj, 2)
+            assert cross.ck.shape[0] > 0.3 * e.start[-1]  # many cross pairs
+            with _threads.numba_threads(2):
+                sums = par.pair_forces(
+                    m, g, nl, law, cross, par.work_arrays(cross.ck.shape[0], e.nbj.shape[0], 2), True
+                )
+        else:
+            empty = K.Records(
+                np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, np.bool_), np.zeros(0, np.bool_), e.rec_w
+            )
+            sums = kernel_module("pairs", fric=fric, roll=False, dmode=2, rec=False).pair_forces(m, g, nl, law, empty)
+        out.append((f, tq, stiff, hist, sums))
+    (f1, t1, s1, h1, r1), (f2, t2, s2, h2, r2) = out
+    assert np.array_equal(f1, f2) and np.array_equal(s1, s2) and np.array_equal(h1, h2) and r1 == r2
+    if e.rot:
+        assert np.array_equal(t1, t2)
