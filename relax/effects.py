@@ -27,8 +27,9 @@ pressure
 fire
     FIRE relaxation (Bitzek et al. 2006): before every kick the velocities are turned toward
     the forces, v ← (1 − a) v + a |v| F̂, and zeroed when the power F·v turns negative.
-    Not a physical force: a device for reaching static equilibrium in fewer steps (the RLP
-    line's default, docs/rlp-protocol.md).
+    Not a physical force: a device for reaching static equilibrium in fewer steps where the
+    slow part is an elastic mode (frictionless relaxation at N = 2000); with friction it changes
+    what a protocol produces, and no shipped scene declares it (docs/rlp-protocol.md, section 5).
 gravity
     Uniform gravity -g ẑ with flat Hertz walls at z = 0 and z = L_z (z is then not
     periodic); with friction the wall contacts have Mindlin springs and the Coulomb cap.
