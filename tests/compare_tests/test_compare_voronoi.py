@@ -16,9 +16,23 @@ def test_fcc_cells_are_v_over_n():
     # The lattice has points at coordinate 0, i.e. on the box boundary.
     p = fcc(3, 1.3)
     v = Voronoi().compute(p)
-    assert_allclose(v.volumes, p.volume / p.n, rtol=1e-6)
+    # float64 refinement: every vertex is degenerate (4 planes), still exact to round-off
+    assert_allclose(v.volumes, p.volume / p.n, rtol=1e-14)
     assert np.all(v.neighbor_counts == 12)
     assert_allclose(v.reduced_volumes, 1.0 / p.packing_fraction, rtol=1e-6)
+
+
+@pytest.mark.parametrize("eps", [1e-13, 1e-10, 1e-7])
+def test_nearly_degenerate_fcc_cells_tile_the_box(rng, eps):
+    # FCC displaced by eps (diameters): vertices split into near-coincident ones closer than the
+    # refinement's length tolerance (1e-9 ℓ). Clipping edges keeps every cell closed: the volumes
+    # sum to V to round-off (the vertex enumeration this replaced summed to V(1 + 2.5e-10) at
+    # eps = 1e-10), and each cell stays within the displacement's first-order change of V/N.
+    p = fcc(4, 1.0)
+    q = Packing(p.positions + rng.normal(scale=eps, size=p.positions.shape), 0.99 * p.radii, p.box)
+    v = Voronoi().compute(q)
+    assert v.volumes.sum() == pytest.approx(q.volume, rel=1e-13)
+    assert_allclose(v.volumes, p.volume / p.n, rtol=100 * eps + 1e-13)
 
 
 def test_fcc_quadrature_and_ws():
