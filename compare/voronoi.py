@@ -141,24 +141,21 @@ class Voronoi:
 
     def compute(self, packing) -> Voronoi:
         """Compute the cells of ``packing`` (a :class:`hardpack.Packing`)."""
-        import freud
-
+        from ._freud_cells import tessellate
         from ._progress import Progress
 
         prog = Progress("voronoi", enabled=self.progress)
         check_distinct(packing)
         box, pts, ell = _freud_box_points(packing)
-        vor = freud.locality.Voronoi()
-        vor.compute((box, pts))
-        nl = vor.nlist
-        i = np.array(nl.query_point_indices, dtype=np.int64)
-        j = np.array(nl.point_indices, dtype=np.int64)
+        # in a child process if another library's voro++ shadows freud's (compare._freud_cells)
+        i, j, fvec, weights, fvol = tessellate(np.array([box.Lx, box.Ly, box.Lz]), pts)
         # float64 image vectors: the same periodic image as freud's, from float64 positions
-        vec = face_vectors(packing.positions, packing.box, i, j, np.asarray(nl.vectors), ell)
+        vec = face_vectors(packing.positions, packing.box, i, j, fvec, ell)
+        del fvec
         self._planes = None
         self._vg = 4.0 / 3.0 * np.pi * packing.radii**3
         self._i, self._j, self._vec = i, j, vec
-        self._areas = np.array(nl.weights, dtype=np.float64) * ell**2
+        self._areas = weights * ell**2
         self._counts = np.bincount(i, minlength=packing.n).astype(np.int64)
         if self.refine:
             # faces seen from one side only (single-precision inconsistencies): list both sides
@@ -181,7 +178,7 @@ class Voronoi:
                 bad = int(np.flatnonzero(~np.isfinite(self._volumes))[0])
                 raise RuntimeError(f"Voronoi: the float64 rebuild of cell {bad} failed; use Voronoi(refine=False)")
         else:
-            self._volumes = np.array(vor.volumes, dtype=np.float64) * ell**3
+            self._volumes = fvol * ell**3
         return self
 
     def _plane_csr(self):

@@ -181,3 +181,33 @@ def test_chunked_kernels_agree(rng, monkeypatch):
     q2 = VoronoiQuadrature(200).compute(p, v2)
     assert_allclose(v2.volumes, v1.volumes, rtol=1e-14)
     assert_allclose(q2.volumes, q1.volumes, rtol=1e-14)
+
+
+def test_voronoi_survives_a_lammps_loaded_before_it(tmp_path):
+    # liblammps (loaded RTLD_GLOBAL by the lammps module) exports its own voro++, which shadows
+    # freud's: freud's compute then dies with a segmentation fault (it did, run after
+    # tests/relax_tests/test_relax_lammps.py). compare runs freud in a separate process then.
+    # In a subprocess, so that this test process keeps freud's own voro++.
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tests = Path(__file__).resolve().parents[1]
+    script = tmp_path / "shadow.py"
+    script.write_text(
+        f"import sys; sys.path[:0] = [{str(tests)!r}, {str(tests.parent)!r}]\n"
+        "import numpy as np\n"
+        "from conftest import load_lammps\n"
+        "lmp = load_lammps().lammps(cmdargs=['-log', 'none', '-screen', 'none', '-nocite']); lmp.close()\n"
+        "from compare._freud_cells import voro_shadowed\n"
+        "assert voro_shadowed()\n"
+        "from helpers import fcc\n"
+        "from compare.voronoi import Voronoi\n"
+        "p = fcc(4)\n"
+        "v = Voronoi().compute(p)\n"
+        "print(np.max(np.abs(v.volumes / (p.volume / p.n) - 1)), v.neighbor_counts.min(), v.neighbor_counts.max())\n"
+    )
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    err, lo, hi = run.stdout.split()
+    assert float(err) < 1e-14 and int(lo) == int(hi) == 12
