@@ -49,3 +49,46 @@ def load_lammps():
     import lammps
 
     return lammps
+
+
+_LAMMPS_CHILD = """
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from conftest import load_lammps
+job = json.load(open(sys.argv[2]))
+lmp = load_lammps().lammps(cmdargs=job["cmdargs"])
+try:
+    lmp.commands_list(job["commands"])
+    n = lmp.get_natoms()
+    out = {name: np.array(lmp.numpy.extract_atom(name))[:n] for name in job["extract"]}
+finally:
+    lmp.close()
+np.savez(sys.argv[3], natoms=n, **out)
+"""
+
+
+def lammps_run(commands, extract, tmp_path, cmdargs=("-log", "none", "-screen", "none", "-nocite")):
+    """Run LAMMPS ``commands`` in a separate Python process; return natoms and per-atom arrays.
+
+    LAMMPS is never loaded into the test process: liblammps, loaded ``RTLD_GLOBAL``, exports its
+    own voro++, which shadows freud's for every later test (compare._freud_cells).  ``extract``
+    names the per-atom arrays to return (``extract_atom`` names, e.g. "x", "v", "id"), cut to
+    the first natoms rows.
+    """
+    import json
+    import subprocess
+    import sys
+
+    job = tmp_path / "lammps_job.json"
+    job.write_text(json.dumps({"commands": list(commands), "extract": list(extract), "cmdargs": list(cmdargs)}))
+    out = tmp_path / "lammps_out.npz"
+    run = subprocess.run(
+        [sys.executable, "-c", _LAMMPS_CHILD, str(Path(__file__).resolve().parent), str(job), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, f"LAMMPS child failed ({run.returncode}): {run.stderr[-3000:]}"
+    with np.load(out) as f:
+        return {k: f[k] for k in f.files}

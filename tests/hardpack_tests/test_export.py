@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from conftest import load_lammps
+from conftest import lammps_run
 from numpy.testing import assert_allclose, assert_array_equal
 
 import hardpack
@@ -48,21 +48,20 @@ def test_lammps_rejects_bad_density(tmp_path, rng):
 
 
 def test_lammps_read_data_accepts_it(tmp_path, rng):
-    lammps = load_lammps()  # the test extra installs lammps[mpi]: LAMMPS itself checks the file
+    # the test extra installs lammps[mpi]: LAMMPS itself checks the file (in a child process)
     p = _packing(rng)
     path = tmp_path / "p.data"
     p.write(path)
-    lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none"])
-    try:
-        lmp.commands_list(["atom_style sphere", "boundary p p p", f"read_data {path}"])
-        assert lmp.get_natoms() == p.n
-        x = np.array(lmp.numpy.extract_atom("x"))[: p.n]
-        ids = np.array(lmp.numpy.extract_atom("id"))[: p.n]
-        assert_allclose(x[np.argsort(ids)], p.positions, atol=1e-12)
-        radius = np.array(lmp.numpy.extract_atom("radius"))[: p.n]
-        assert_allclose(radius[np.argsort(ids)], p.radii, rtol=1e-14)
-    finally:
-        lmp.close()
+    got = lammps_run(
+        ["atom_style sphere", "boundary p p p", f"read_data {path}"],
+        ["x", "id", "radius"],
+        tmp_path,
+        ("-log", "none", "-screen", "none"),
+    )
+    assert got["natoms"] == p.n
+    order = np.argsort(got["id"])
+    assert_allclose(got["x"][order], p.positions, atol=1e-12)
+    assert_allclose(got["radius"][order], p.radii, rtol=1e-14)
 
 
 def test_extxyz_round_trip_through_ase(tmp_path, rng):
