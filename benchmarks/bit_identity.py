@@ -12,6 +12,11 @@ modes, a checkpoint resume, the command of ``data_small/ls_n300_s1.h5``, which m
 file's bits) and every relax kernel variant (frictionless, friction, rolling resistance,
 background damping, walls with gravity, the RLP servo from a random start, 1 and 2 threads).
 About 2-3 min on the 2-core machine, numba compilation included.
+
+Stored references in ``benchmarks/results/``: ``bit_identity_5efc172.json`` (before issue 14's
+restructuring) and ``bit_identity_5c9ffee.json`` (after the three N = 1000/2000 data_small files
+were re-made, 2026-12-17: the five relax cases that read them changed input, the other twelve
+digests equal 5efc172's).  Compare kernel changes against the newest.
 """
 
 from __future__ import annotations
