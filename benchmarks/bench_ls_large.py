@@ -1,0 +1,111 @@
+"""LS generator at large N (issue 15, item 2): cost per collision and memory, N = 10^4 … 10^6.
+
+For each N, in a fresh process (so that its peak RSS is its own): the monodisperse fluid is
+compressed from φ = 0.30 to 0.50 at growth rate 0.1, equilibrated for 5 N collisions, then
+``--collisions`` collisions at φ = 0.50 without growth are timed.  Recorded: collisions per CPU
+second of that last run (``time.process_time``) and per wall second, the compression's rate,
+and ``ru_maxrss`` of the process.  ``--window`` sets the collisions per event window as a
+multiple of N (default: the generator's own rule, ``min(max(20 N, 20000), 10^6)``).
+What a user compares with: the same code at N = 10^4 (goals: cost per collision within 1.5× at
+N = 10^5 and within 2× at 10^6), and a C event-driven code (Smallenburg's EDMD) for which the
+issue measured the same 2× loss from N = 10^4 to 10^5.
+
+    .venv/bin/python benchmarks/bench_ls_large.py [--sizes 1e4,1e5,1e6] [--collisions 2e7] [--window 20]
+
+Writes benchmarks/results/ls_large.json and prints a table.  About 1, 1 and 6 minutes of one
+core for N = 10^4, 10^5 and 10^6.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))
+from _machine import machine  # noqa: E402
+
+
+def child(n: int, collisions: int, window: float | None) -> None:
+    import resource
+
+    from hardpack import generator as G
+
+    wc = None if window is None else int(window * n)
+    st = G.init(n, seed=1)
+    t, c = time.perf_counter(), time.process_time()
+    G.run(st, growth_rate=0.1, target_phi=0.5, window_collisions=wc)
+    comp = {"collisions": st.collisions, "cpu_s": time.process_time() - c, "wall_s": time.perf_counter() - t}
+    G.run(st, growth_rate=0.0, max_collisions=st.collisions + 5 * n, window_collisions=wc)
+    c0 = st.collisions
+    t, c = time.perf_counter(), time.process_time()
+    G.run(st, growth_rate=0.0, max_collisions=c0 + collisions, window_collisions=wc)
+    cpu, wall = time.process_time() - c, time.perf_counter() - t
+    done = st.collisions - c0
+    row = {
+        "N": n,
+        "phi": st.phi,
+        "window_collisions": wc,
+        "collisions": done,
+        "coll_per_cpu_s": done / cpu,
+        "coll_per_wall_s": done / wall,
+        "cpu_s": cpu,
+        "compression": comp,
+        "compression_coll_per_cpu_s": comp["collisions"] / comp["cpu_s"],
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+    print(json.dumps(row))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="1e4,1e5,1e6")
+    ap.add_argument("--collisions", default="2e7", help="timed collisions per size")
+    ap.add_argument("--window", type=float, default=None, help="collisions per window, in units of N")
+    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        n, k, w = args.child
+        child(int(n), int(k), None if w == "none" else float(w))
+        return 0
+    info = machine()
+    rows = []
+    for n in (int(float(x)) for x in args.sizes.split(",")):
+        load = list(os.getloadavg())
+        w = "none" if args.window is None else str(args.window)
+        out = subprocess.run(
+            [sys.executable, __file__, "--child", str(n), str(int(float(args.collisions))), w],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+        row = json.loads(out.strip().splitlines()[-1])
+        row["load_before"], row["load_after"] = load, list(os.getloadavg())
+        rows.append(row)
+        print(
+            f"N={n:>8d}  fluid φ=0.50: {row['coll_per_cpu_s']:.3e} coll/CPU-s "
+            f"({row['collisions']} collisions), compression 0.30→0.50: {row['compression_coll_per_cpu_s']:.3e} "
+            f"coll/CPU-s, peak RSS {row['peak_rss_mib']:.0f} MiB, load {load[0]:.1f}",
+            flush=True,
+        )
+    base = rows[0]["coll_per_cpu_s"]
+    for r in rows:
+        print(f"N={r['N']:>8d}  cost per collision / N={rows[0]['N']}: {base / r['coll_per_cpu_s']:.2f}")
+    info["loadavg_after"] = list(os.getloadavg())
+    res = HERE / "results" / "ls_large.json"
+    from hardpack.atomic import atomic_path
+
+    with atomic_path(res, suffix=".json") as tmp:
+        Path(tmp).write_text(json.dumps({"machine": info, "rows": rows}, indent=1))
+    print(f"wrote {res}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
