@@ -31,7 +31,7 @@ def voro_shadowed() -> bool:
     """True if a library in the process's global symbol scope exports voro++ symbols."""
     try:
         scope = ctypes.CDLL(None)
-    except OSError:  # no dlopen(NULL) on this platform: nothing can shadow freud through it
+    except (OSError, TypeError):  # no dlopen(NULL) here (Windows): nothing shadows freud through it
         return False
     return any(hasattr(scope, name) for name in _PROBE)
 
