@@ -37,13 +37,21 @@ import hardpack  # noqa: E402
 from hardpack import generator as G  # noqa: E402
 
 
-def fluid_rate(n=10_000, phi=0.50, collisions=5_000_000, seed=1):
+def fluid_rate(n=10_000, phi=0.50, collisions=5_000_000, seed=1, equilibrate=20, window_collisions=None):
+    """Collisions per CPU second of the hard-sphere fluid at ``phi`` (no growth).
+
+    The fluid is compressed from φ = 0.30 at growth rate 0.1 (timed too: ``compression``),
+    equilibrated for ``equilibrate`` × N collisions, then ``collisions`` are timed.
+    ``window_collisions`` is passed to the generator (None: its own rule).
+    """
     st = G.init(n, seed=seed)
-    G.run(st, growth_rate=0.1, target_phi=phi)
-    G.run(st, growth_rate=0.0, max_collisions=st.collisions + 20 * n)  # equilibrate
+    t0, c_0 = time.perf_counter(), time.process_time()
+    G.run(st, growth_rate=0.1, target_phi=phi, window_collisions=window_collisions)
+    comp = dict(collisions=st.collisions, cpu_s=time.process_time() - c_0, wall_s=time.perf_counter() - t0)
+    G.run(st, growth_rate=0.0, max_collisions=st.collisions + equilibrate * n, window_collisions=window_collisions)
     c0 = st.collisions
     t0, c_0 = time.perf_counter(), time.process_time()
-    G.run(st, growth_rate=0.0, max_collisions=c0 + collisions)
+    G.run(st, growth_rate=0.0, max_collisions=c0 + collisions, window_collisions=window_collisions)
     dt, cpu = time.perf_counter() - t0, time.process_time() - c_0
     return dict(
         N=n,
@@ -53,6 +61,7 @@ def fluid_rate(n=10_000, phi=0.50, collisions=5_000_000, seed=1):
         cpu_s=cpu,
         coll_per_s=(st.collisions - c0) / cpu,
         coll_per_wall_s=(st.collisions - c0) / dt,
+        compression=comp,
     )
 
 

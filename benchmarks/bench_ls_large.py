@@ -23,7 +23,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -35,27 +34,19 @@ from _machine import machine  # noqa: E402
 def child(n: int, collisions: int, window: float | None) -> None:
     import resource
 
-    from hardpack import generator as G
+    from bench_ls import fluid_rate
 
     wc = None if window is None else int(window * n)
-    st = G.init(n, seed=1)
-    t, c = time.perf_counter(), time.process_time()
-    G.run(st, growth_rate=0.1, target_phi=0.5, window_collisions=wc)
-    comp = {"collisions": st.collisions, "cpu_s": time.process_time() - c, "wall_s": time.perf_counter() - t}
-    G.run(st, growth_rate=0.0, max_collisions=st.collisions + 5 * n, window_collisions=wc)
-    c0 = st.collisions
-    t, c = time.perf_counter(), time.process_time()
-    G.run(st, growth_rate=0.0, max_collisions=c0 + collisions, window_collisions=wc)
-    cpu, wall = time.process_time() - c, time.perf_counter() - t
-    done = st.collisions - c0
+    r = fluid_rate(n=n, phi=0.5, collisions=collisions, seed=1, equilibrate=5, window_collisions=wc)
+    comp = r["compression"]
     row = {
         "N": n,
-        "phi": st.phi,
+        "phi": r["phi"],
         "window_collisions": wc,
-        "collisions": done,
-        "coll_per_cpu_s": done / cpu,
-        "coll_per_wall_s": done / wall,
-        "cpu_s": cpu,
+        "collisions": r["collisions"],
+        "coll_per_cpu_s": r["coll_per_s"],
+        "coll_per_wall_s": r["coll_per_wall_s"],
+        "cpu_s": r["cpu_s"],
         "compression": comp,
         "compression_coll_per_cpu_s": comp["collisions"] / comp["cpu_s"],
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
