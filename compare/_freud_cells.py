@@ -97,12 +97,13 @@ def tessellate(box_lengths, pts):
 
 
 def _child(tmp):
-    """Entry point of the separate process of :func:`tessellate`: read, tessellate, write atomically."""
+    """Entry point of the separate process of :func:`tessellate`: read, tessellate, write.
+
+    The caller reads ``cells.npz`` only after this process exited with status 0.
+    """
     import os
 
     box = np.load(os.path.join(tmp, "box.npy"))
     pts = np.load(os.path.join(tmp, "pts.npy"))
     i, j, vec, w, vol = _cells(box, pts)
-    part = os.path.join(tmp, "cells.part.npz")
-    np.savez(part, i=i, j=j, vectors=vec, weights=w, volumes=vol)
-    os.replace(part, os.path.join(tmp, "cells.npz"))
+    np.savez(os.path.join(tmp, "cells.npz"), i=i, j=j, vectors=vec, weights=w, volumes=vol)

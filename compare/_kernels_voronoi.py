@@ -227,32 +227,28 @@ def _halfspace_cell(u, d, tol):
     m = u.shape[0]
     if m < 4:
         return np.nan
-    # the distinct planes, as rows (u_x, u_y, u_z, d)
-    keep = np.empty(m, dtype=np.int64)
+    # the distinct planes, as rows (u_x, u_y, u_z, d) of w[:k]
+    w = np.empty((m, 4))
     k = 0
     for p in range(m):
         dup = False
-        for t in range(k):
-            q = keep[t]
+        for q in range(k):
             if (
-                abs(u[p, 0] - u[q, 0]) < 1e-12
-                and abs(u[p, 1] - u[q, 1]) < 1e-12
-                and abs(u[p, 2] - u[q, 2]) < 1e-12
-                and abs(d[p] - d[q]) < tol
+                abs(u[p, 0] - w[q, 0]) < 1e-12
+                and abs(u[p, 1] - w[q, 1]) < 1e-12
+                and abs(u[p, 2] - w[q, 2]) < 1e-12
+                and abs(d[p] - w[q, 3]) < tol
             ):
                 dup = True
                 break
         if not dup:
-            keep[k] = p
+            w[k, 0] = u[p, 0]
+            w[k, 1] = u[p, 1]
+            w[k, 2] = u[p, 2]
+            w[k, 3] = d[p]
             k += 1
     if k < 4:
         return np.nan
-    w = np.empty((k, 4))
-    for t in range(k):
-        w[t, 0] = u[keep[t], 0]
-        w[t, 1] = u[keep[t], 1]
-        w[t, 2] = u[keep[t], 2]
-        w[t, 3] = d[keep[t]]
     total = 0.0
     nedge = 0
     for p in range(k):
