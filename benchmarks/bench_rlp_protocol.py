@@ -180,6 +180,21 @@ def _runs():
     )
     for e in (0.1, 0.9):
         add("fastknobs", f"fast_e{e:g}", 1.0, 1000, 1, {**F, "effects.hertz.restitution": e})
+
+    # the elastic-plastic rolling spring (effects.rolling.model = "spring", 2026-12-17) on the default
+    def spring(mu_r):
+        return {**F, "effects.rolling.mu_r": mu_r, "effects.rolling.model": "spring", "stop.max_steps": 3_000_000}
+
+    for seed in (1, 2, 3):
+        for mu_r in (0.01, 0.03, 0.1):
+            add("spring", f"spring{mu_r:g}", 1.0, 2000, seed, spring(mu_r))
+        for mu in (0.1, 0.3, MU_INF):
+            add("spring", "spring0.03", mu, 2000, seed, spring(0.03))
+    add("spring", "spring0.03", 0.0, 2000, 1, spring(0.03))
+    for mu in (0.1, 1.0):
+        add("spring_n10k", "spring0.03", mu, 10000, 1, spring(0.03))
+    # P -> 0 with the rolling spring: does the packing stay static as it is unloaded?
+    add("spring_decomp", "spring0.03_decomp", 1.0, 2000, 1, spring(0.03), decompress=True)
     return R
 
 
@@ -204,7 +219,9 @@ def _scene(mu, n, seed, over):
             raise KeyError(k)
         params[k] = v
     params.update({"input.n": n, "input.seed": seed, "input.phi": phi, "output.checkpoint_interval": 1e9})
-    return dataclasses.replace(sc, params=params, effects=frozenset(eff), n=n, seed=seed, phi_init=phi)
+    sc = dataclasses.replace(sc, params=params, effects=frozenset(eff), n=n, seed=seed, phi_init=phi)
+    # once more, now that the overrides may have added the rolling spring (which keeps friction at μ = 0)
+    return sc.with_mu(mu)
 
 
 def phases(trace, p_target, p_tol):

@@ -57,6 +57,7 @@ _FLAGS = {
     "step": (
         ("FRIC", "f"),
         ("ROLL", "r"),
+        ("RSPR", "k"),
         ("DMODE", "d"),
         ("BG", "b"),
         ("LOCAL", "l"),
@@ -65,9 +66,9 @@ _FLAGS = {
         ("FIRE", "i"),
         ("PAR", "p"),
     ),
-    "pairs": (("FRIC", "f"), ("ROLL", "r"), ("DMODE", "d"), ("REC", "c")),
+    "pairs": (("FRIC", "f"), ("ROLL", "r"), ("RSPR", "k"), ("DMODE", "d"), ("REC", "c")),
     # the multi-threaded pair loop (relax/_tpl_ppairs.py), used by the step kernels with PAR
-    "ppairs": (("FRIC", "f"), ("ROLL", "r"), ("DMODE", "d")),
+    "ppairs": (("FRIC", "f"), ("ROLL", "r"), ("RSPR", "k"), ("DMODE", "d")),
 }
 _MODULES: dict = {}
 _DIR: Path | None = None
@@ -169,8 +170,9 @@ def kernel_module(kind: str, **flags):
     ----------
     kind : {"step", "pairs", "ppairs"}
     **flags
-        Lower-case flag names: step ``fric, roll, dmode, bg, local, servo, grav, fire, par``;
-        pairs ``fric, roll, dmode, rec``; ppairs ``fric, roll, dmode``.
+        Lower-case flag names: step ``fric, roll, rspr, dmode, bg, local, servo, grav, fire, par``;
+        pairs ``fric, roll, rspr, dmode, rec``; ppairs ``fric, roll, rspr, dmode`` (``rspr``: the
+        rolling resistance is the elastic–plastic spring, not the constant torque).
 
     Returns
     -------

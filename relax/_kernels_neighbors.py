@@ -132,25 +132,25 @@ def build_half_list(x, R, box, periodic, skin, start, nbj, nbs):
 
 @njit(**JIT)
 def remap_history(start_old, nbj_old, hist_old, start_new, nbj_new, hist_new):
-    """Carry per-pair tangential history (M,3) from an old list to a new one.
+    """Carry per-pair history (M, w) from an old list to a new one (w = 3: the Mindlin spring; 6: and
+    the rolling spring).
 
     Pairs are matched by (i, j); a pair absent from the old list starts at zero.
     Unique because the box exceeds twice the list cutoff (one image per pair).
     """
     n = start_new.shape[0] - 1
+    w = hist_new.shape[1]
     for i in range(n):
         a0 = start_old[i]
         a1 = start_old[i + 1]
         for k in range(start_new[i], start_new[i + 1]):
             j = nbj_new[k]
-            hist_new[k, 0] = 0.0
-            hist_new[k, 1] = 0.0
-            hist_new[k, 2] = 0.0
+            for c in range(w):
+                hist_new[k, c] = 0.0
             for q in range(a0, a1):
                 if nbj_old[q] == j:
-                    hist_new[k, 0] = hist_old[q, 0]
-                    hist_new[k, 1] = hist_old[q, 1]
-                    hist_new[k, 2] = hist_old[q, 2]
+                    for c in range(w):
+                        hist_new[k, c] = hist_old[q, c]
                     break
 
 
@@ -223,17 +223,16 @@ def build_half_list_par(x, R, box, periodic, skin, start, nbj, nbs):
 def remap_history_par(start_old, nbj_old, hist_old, start_new, nbj_new, hist_new):
     """:func:`remap_history` on numba's threads (rows are independent)."""
     n = start_new.shape[0] - 1
+    w = hist_new.shape[1]
     for i in prange(n):
         a0 = start_old[i]
         a1 = start_old[i + 1]
         for k in range(start_new[i], start_new[i + 1]):
             j = nbj_new[k]
-            hist_new[k, 0] = 0.0
-            hist_new[k, 1] = 0.0
-            hist_new[k, 2] = 0.0
+            for c in range(w):
+                hist_new[k, c] = 0.0
             for q in range(a0, a1):
                 if nbj_old[q] == j:
-                    hist_new[k, 0] = hist_old[q, 0]
-                    hist_new[k, 1] = hist_old[q, 1]
-                    hist_new[k, 2] = hist_old[q, 2]
+                    for c in range(w):
+                        hist_new[k, c] = hist_old[q, c]
                     break

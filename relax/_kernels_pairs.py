@@ -129,7 +129,7 @@ def coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2, etat, kt, cap_t):
     return False, ft0, ft1, ft2, h0, h1, h2
 
 
-def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
+def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool, rspr: bool = False):
     """Build (or fetch) the pair-force loop for one effect set.
 
     Parameters
@@ -137,6 +137,8 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
     fric, roll : bool
         Friction (Mindlin + Coulomb, tangential history in ``hist``) and
         rolling resistance.  Without either, rotations are not touched.
+    rspr : bool
+        With ``roll``: the elastic–plastic rolling spring (``hist`` of 6 columns per entry).
     dmode : int
         Normal damping law: 0 none, 1 viscous (η = c m*), 2 restitution / 3 tsuji
         (η = c √(m* k_n), Tsuji's form with ``c`` = α(e)·√(2/3)); ``c`` is ``cdamp``.
@@ -157,4 +159,4 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool):
     """
     from ._kernels_codegen import kernel_module
 
-    return kernel_module("pairs", fric=fric, roll=roll, dmode=dmode, rec=rec).pair_forces
+    return kernel_module("pairs", fric=fric, roll=roll, rspr=rspr, dmode=dmode, rec=rec).pair_forces

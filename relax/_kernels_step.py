@@ -97,7 +97,7 @@ class NeighbourList(NamedTuple):
     start: np.ndarray  #: (N+1,) int64, grain i's entries are start[i]:start[i+1]
     nbj: np.ndarray  #: (M,) int64 neighbour j > i of each entry (M: the capacity)
     nbs: np.ndarray  #: (M, 3) int32 periodic image of j: x_j + nbs·L − x_i is the separation
-    hist: np.ndarray  #: (M, 3) or (0, 3) Mindlin tangential displacement per entry (ℓ)
+    hist: np.ndarray  #: (M, 3) or (0, 3) Mindlin displacement per entry (ℓ); (M, 6): then the rolling angle (rad)
     xref: np.ndarray  #: (N, 3) positions at the last build (ℓ), for the rebuild test
     box_ref: np.ndarray  #: (3,) box at the last build (ℓ)
     periodic: np.ndarray  #: (3,) bool, periodic axes (z is walled under gravity)
@@ -130,6 +130,7 @@ class PairLaw(NamedTuple):
 def make_chunk(
     fric: bool,
     roll: bool,
+    rspr: bool,
     dmode: int,
     bg: bool,
     local: bool,
@@ -145,6 +146,9 @@ def make_chunk(
     fric, roll, bg, local, servo, grav : bool
         Friction (Mindlin + Coulomb), rolling resistance, background damping,
         Cundall local damping, pressure servo, gravity with z walls.
+    rspr : bool
+        With ``roll``: the elastic–plastic rolling spring (a rolling angle per list entry,
+        ``hist`` of 6 columns) instead of the constant rolling torque.
     fire : bool
         FIRE velocity mixing before every kick (Bitzek et al. 2006, at the kernel's own time step;
         ``relax/_tpl_step.py: fire_mix``).
@@ -168,5 +172,15 @@ def make_chunk(
     from ._kernels_codegen import kernel_module
 
     return kernel_module(
-        "step", fric=fric, roll=roll, dmode=dmode, bg=bg, local=local, servo=servo, grav=grav, fire=fire, par=par
+        "step",
+        fric=fric,
+        roll=roll,
+        rspr=rspr,
+        dmode=dmode,
+        bg=bg,
+        local=local,
+        servo=servo,
+        grav=grav,
+        fire=fire,
+        par=par,
     ).chunk

@@ -17,6 +17,7 @@ coefficient of both.
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
 FRIC = False
 ROLL = False
+RSPR = False
 DMODE = 0
 REC = False
 # ---- effect flags (end) ----
@@ -30,6 +31,9 @@ from hardpack._numba import JIT_FAST  # noqa: E402
 from relax._kernels_pairs import ONE, THREE, TWO, coulomb_cap  # noqa: E402
 
 ROT = FRIC or ROLL
+#: RSPR: rolling stiffness k_r = RSTIFF μ_r² R*² k_n (Ai, Chen, Rotter & Ooi, Powder Technol. 206,
+#: 269 (2011), Eq. 11, after Iwashita & Oda 1998), k_n = dF_n/dδ of the Hertz contact
+RSTIFF = 2.25
 
 
 @njit(inline="always", **JIT_FAST)
@@ -67,12 +71,20 @@ def pair_gap(k3, j3, xi0, xi1, xi2, x, nbs, box):
 
 @njit(inline="always", **JIT_FAST)
 def forget_history(k3, hist):
-    """FRIC: a pair apart loses its tangential spring (written only if it had one)."""
+    """FRIC: a pair apart loses its tangential spring (written only if it had one); RSPR: and its
+    rolling spring (an entry's history is ``hist[6k:6k+6]`` then, ``hist[3k:3k+3]`` otherwise)."""
     if FRIC:
-        if hist[k3] != 0.0 or hist[k3 + ONE] != 0.0 or hist[k3 + TWO] != 0.0:
-            hist[k3] = 0.0
-            hist[k3 + ONE] = 0.0
-            hist[k3 + TWO] = 0.0
+        kh = k3 + k3 if RSPR else k3
+        if hist[kh] != 0.0 or hist[kh + ONE] != 0.0 or hist[kh + TWO] != 0.0:
+            hist[kh] = 0.0
+            hist[kh + ONE] = 0.0
+            hist[kh + TWO] = 0.0
+        if RSPR:
+            kr = kh + THREE
+            if hist[kr] != 0.0 or hist[kr + ONE] != 0.0 or hist[kr + TWO] != 0.0:
+                hist[kr] = 0.0
+                hist[kr + ONE] = 0.0
+                hist[kr + TWO] = 0.0
 
 
 @njit(inline="always", **JIT_FAST)
@@ -85,7 +97,8 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
     Parameters
     ----------
     k3, j3 : np.uint64
-        3k and 3j: the entry's history ``hist[k3:k3+3]``, grain j's components.
+        3k and 3j: the entry's history ``hist[k3:k3+3]`` (RSPR: ``hist[2 k3:2 k3+6]``, the
+        tangential then the rolling spring), grain j's components.
     dx0, dx1, dx2, r2 : float
         The separation from :func:`pair_gap`.
     Ri, Rj, sig : float
@@ -104,7 +117,18 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         slide)``: the force on i; n × F_t (the friction torque per unit radius, on i and on j);
         the rolling torque on j (on i: minus it); the stiffness k_c of the Gershgorin bound;
         F_n; the centre distance; δ/σ; and, for the recording loop, F_t on i, the unit normal
-        (from i to j), δ and the Coulomb flag.  Writes the entry's tangential history.
+        (from i to j), δ and the Coulomb flag.  Writes the entry's tangential history (and,
+        with RSPR, its rolling history).
+
+    Notes
+    -----
+    ROLL without RSPR: the constant torque |M_r| = μ_r R* F_n against the relative spin
+    ω_i − ω_j (tangential part), floored at ``weps``.  With RSPR: the elastic–plastic
+    rolling spring (Ai et al. 2011, model type C without its dashpot): the rolling
+    angle θ_r += (ω_i − ω_j)_t dt, carried in the tangent plane like the Mindlin
+    displacement; the torque on j is k_r θ_r, with k_r = RSTIFF μ_r² R*² k_n, and
+    |k_r θ_r| ≤ μ_r R* F_n (θ_r is cut back to the cap when it exceeds it).  Unlike the
+    constant torque it can hold a static rolling moment.
     """
     estar, g8, mu, cdamp, xt, mur, weps, hdt = law
     t0 = 0.0
@@ -144,6 +168,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
     fi2 = -fn * n2
     kk = kn
     slide = False
+    kh = k3 + k3 if RSPR else k3
     if FRIC:
         kt = g8 * sq
         kk += 3.5 * kt
@@ -158,9 +183,9 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         vt0 = c0 - cn * n0
         vt1 = c1 - cn * n1
         vt2 = c2 - cn * n2
-        h0 = hist[k3]
-        h1 = hist[k3 + ONE]
-        h2 = hist[k3 + TWO]
+        h0 = hist[kh]
+        h1 = hist[kh + ONE]
+        h2 = hist[kh + TWO]
         hm2 = h0 * h0 + h1 * h1 + h2 * h2
         if hm2 > 0.0:
             hn = h0 * n0 + h1 * n1 + h2 * n2
@@ -178,9 +203,9 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         ft1 = -kt * h1 - etat * vt1
         ft2 = -kt * h2 - etat * vt2
         slide, ft0, ft1, ft2, h0, h1, h2 = coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2, etat, kt, mu * fn)
-        hist[k3] = h0
-        hist[k3 + ONE] = h1
-        hist[k3 + TWO] = h2
+        hist[kh] = h0
+        hist[kh + ONE] = h1
+        hist[kh + TWO] = h2
         fi0 += ft0
         fi1 += ft1
         fi2 += ft2
@@ -196,13 +221,47 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         q0 -= qn * n0
         q1 -= qn * n1
         q2 -= qn * n2
-        qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
-        if qm < weps:
-            qm = weps
-        mr = mur * rstar * fn / qm
-        m0 = mr * q0
-        m1 = mr * q1
-        m2 = mr * q2
+        if RSPR:
+            kr3 = kh + THREE
+            r0 = hist[kr3]
+            r1 = hist[kr3 + ONE]
+            r2_ = hist[kr3 + TWO]
+            rm2 = r0 * r0 + r1 * r1 + r2_ * r2_
+            if rm2 > 0.0:  # into the new tangent plane, length kept (as the Mindlin spring)
+                rn = r0 * n0 + r1 * n1 + r2_ * n2
+                sc = 1.0 + 0.5 * rn * rn / rm2
+                r0 = (r0 - rn * n0) * sc
+                r1 = (r1 - rn * n1) * sc
+                r2_ = (r2_ - rn * n2) * sc
+            r0 += q0 * hdt
+            r1 += q1 * hdt
+            r2_ += q2 * hdt
+            krs = RSTIFF * mur * mur * rstar * rstar * kn
+            kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R*²): the spin's share of the bound
+            m0 = krs * r0
+            m1 = krs * r1
+            m2 = krs * r2_
+            mcap = mur * rstar * fn
+            mm2 = m0 * m0 + m1 * m1 + m2 * m2
+            if mm2 > mcap * mcap:  # fully mobilised: torque at the cap, the angle cut back with it
+                c = mcap / math.sqrt(mm2)
+                m0 *= c
+                m1 *= c
+                m2 *= c
+                r0 *= c
+                r1 *= c
+                r2_ *= c
+            hist[kr3] = r0
+            hist[kr3 + ONE] = r1
+            hist[kr3 + TWO] = r2_
+        else:
+            qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+            if qm < weps:
+                qm = weps
+            mr = mur * rstar * fn / qm
+            m0 = mr * q0
+            m1 = mr * q1
+            m2 = mr * q2
     return fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta, slide
 
 

@@ -43,6 +43,7 @@ parallel loop was not written back).
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
 FRIC = False
 ROLL = False
+RSPR = False
 DMODE = 0
 # ---- effect flags (end) ----
 
@@ -55,7 +56,7 @@ from relax._kernels_pairs import ONE, THREE, TWO, PairScratch, cross_structure  
 
 ROT = FRIC or ROLL
 JIT_PAR = dict(JIT_FAST, parallel=True)
-_pairs_module = kernel_module("pairs", fric=FRIC, roll=ROLL, dmode=DMODE, rec=False)
+_pairs_module = kernel_module("pairs", fric=FRIC, roll=ROLL, rspr=RSPR, dmode=DMODE, rec=False)
 grain_row = _pairs_module.grain_row
 pair_gap = _pairs_module.pair_gap
 forget_history = _pairs_module.forget_history

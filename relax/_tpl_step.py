@@ -12,6 +12,7 @@ each inlined; the contact laws (pair and wall) are in ``relax/_tpl_pairs.py``.
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
 FRIC = False
 ROLL = False
+RSPR = False
 DMODE = 0
 BG = False
 LOCAL = False
@@ -79,13 +80,13 @@ from relax._kernels_step import (  # noqa: E402
 )
 
 ROT = FRIC or ROLL
-_pairs_module = kernel_module("pairs", fric=FRIC, roll=ROLL, dmode=DMODE, rec=False)
+_pairs_module = kernel_module("pairs", fric=FRIC, roll=ROLL, rspr=RSPR, dmode=DMODE, rec=False)
 wall_law = _pairs_module.wall_law
 pairs = _pairs_module.pair_forces
-pairs_rec = kernel_module("pairs", fric=FRIC, roll=ROLL, dmode=DMODE, rec=True).pair_forces
+pairs_rec = kernel_module("pairs", fric=FRIC, roll=ROLL, rspr=RSPR, dmode=DMODE, rec=True).pair_forces
 if PAR:
     # the multi-threaded pair loop (relax/_tpl_ppairs.py): the serial loop's results, bit for bit
-    _ppairs_module = kernel_module("ppairs", fric=FRIC, roll=ROLL, dmode=DMODE)
+    _ppairs_module = kernel_module("ppairs", fric=FRIC, roll=ROLL, rspr=RSPR, dmode=DMODE)
     ppairs = _ppairs_module.pair_forces
     cross_structure = _ppairs_module.cross_structure
     work_arrays = _ppairs_module.work_arrays
@@ -250,7 +251,7 @@ def rebuild_list(g, m, nl, skin):
     if need > cap:
         return need
     if FRIC:
-        h2 = np.empty((cap, 3))
+        h2 = np.empty((cap, nl.hist.shape[1]))
         if PAR:
             remap_history_par(nl.start, nl.nbj, nl.hist, st2, j2, h2)
         else:

@@ -17,7 +17,9 @@ friction
     Mindlin tangential spring k_t = 8 G* √(R* δ) with per-contact displacement
     history and the Coulomb cap |F_t| ≤ μ F_n; grains rotate.  Dropped when μ = 0.
 rolling
-    Constant-torque rolling resistance |M_r| ≤ μ_r R* F_n (grains rotate).
+    Rolling resistance |M_r| ≤ μ_r R* F_n (grains rotate): ``model = "constant"``, the full
+    torque against the relative spin; or ``model = "spring"``, an elastic–plastic spring on
+    the per-contact rolling angle (Ai et al. 2011), which can hold a static moment.
 background_damping
     Viscous drag on every grain: F = -γ m v, M = -γ_r I ω.
 local_damping

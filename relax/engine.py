@@ -11,7 +11,8 @@ Array shapes (N grains, M neighbour-list capacity)
 --------------------------------------------------
 x, v, f : (N, 3)            positions, velocities, net contact (+gravity) force
 w, tq   : (N, 3) or (0, 3)  angular velocity and torque (only if grains rotate)
-hist    : (M, 3) or (0, 3)  Mindlin tangential displacement (only with friction)
+hist    : (M, 3), (M, 6) or (0, 3)  Mindlin tangential displacement (only with friction), then
+          the rolling angle (rolling model "spring")
 hw      : (N, 2, 2) or (0, 2, 2)  the same for the floor and lid contacts (friction with gravity walls)
 """
 
@@ -85,8 +86,23 @@ class Engine:
         self.order = spatial_order(positions, radii, box) if sort else np.arange(n)
         positions = np.asarray(positions)[self.order]
         radii = np.asarray(radii)[self.order]
-        self.fric = "friction" in self.effects and mu > 0
         self.roll = "rolling" in self.effects
+        #: the rolling resistance is the elastic–plastic spring (a rolling angle per contact)
+        self.rspr = self.roll and params.get("effects.rolling.model", "constant") == "spring"
+        if self.rspr and "friction" not in self.effects:
+            raise ValueError(
+                "effects.rolling.model = 'spring' needs an [effects.friction] table (the rolling angle "
+                "is kept beside the Mindlin displacement); add one (mu = 0 is allowed) or use model = 'constant'"
+            )
+        if self.rspr and "gravity" in self.effects:
+            raise ValueError(
+                "effects.rolling.model = 'spring' is not available with walls ([effects.gravity]): the wall "
+                "contacts keep no rolling angle; use model = 'constant' there"
+            )
+        # the spring model keeps the tangential history even at μ = 0 (a zero Coulomb cap)
+        self.fric = "friction" in self.effects and (mu > 0 or self.rspr)
+        #: history columns per list entry: Mindlin displacement (3), and the rolling angle (3)
+        self.hist_width = 6 if self.rspr else 3
         self.rot = rotates(self.effects) and (self.fric or self.roll)
         self.grav = "gravity" in self.effects
         self.servo = "pressure" in self.effects
@@ -124,7 +140,7 @@ class Engine:
         self.start = np.zeros(n + 1, np.int64)
         self.nbj = np.zeros(cap, np.int64)
         self.nbs = np.zeros((cap, 3), np.int32)
-        self.hist = np.zeros((cap, 3)) if self.fric else np.zeros((0, 3))
+        self.hist = np.zeros((cap, self.hist_width)) if self.fric else np.zeros((0, 3))
         self.hw = np.zeros((n, 2, 2)) if (self.fric and self.grav) else np.zeros((0, 2, 2))
         self.stats = np.zeros(K.N_STATS)
         self.prm = parameter_vector(self, params)
@@ -132,6 +148,7 @@ class Engine:
         self._kernel_args = (
             self.fric,
             self.roll,
+            self.rspr,
             NORMAL_DAMPING[params.get("effects.hertz.damping", "none")],
             "background_damping" in self.effects,
             "local_damping" in self.effects,
@@ -176,7 +193,7 @@ class Engine:
                 break
             self._grow(int(need * 1.3) + 16)
         if self.fric:
-            h2 = np.zeros((cap, 3))
+            h2 = np.zeros((cap, self.hist_width))
             remap_history(self.start, self.nbj, self.hist, st, j2, h2)
             self.hist = h2
         self.start, self.nbj, self.nbs = st, j2, s2
@@ -192,7 +209,7 @@ class Engine:
         nbs[:m] = self.nbs
         self.nbj, self.nbs = nbj, nbs
         if self.fric:
-            h = np.zeros((cap, 3))
+            h = np.zeros((cap, self.hist_width))
             h[:m] = self.hist
             self.hist = h
 
@@ -469,6 +486,8 @@ class Engine:
             raise ValueError(f"checkpoint: has {s['x'].shape[0]} grains, the run has {self.n}")
         if self.fric != ("hist" in s):
             raise ValueError("checkpoint: written with another friction setting")
+        if self.fric and s["hist"].shape[1] != self.hist_width:
+            raise ValueError("checkpoint: written with another rolling resistance model (effects.rolling.model)")
         missing = [k for k in ("f", "tq", "stiff") if k not in s]
         if missing:
             raise ValueError(
@@ -493,7 +512,7 @@ class Engine:
         self.nbs = np.zeros((cap, 3), np.int32)
         self.nbs[:m] = s["nbs"]
         if self.fric:
-            self.hist = np.zeros((cap, 3))
+            self.hist = np.zeros((cap, self.hist_width))
             self.hist[:m] = s["hist"]
         if self.hw.shape[0]:
             self.hw[:] = s["hw"]

@@ -45,7 +45,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "gamma": ("rate", 0.0),
     },
     "effects.friction": {"mu": ("float", 0.5), "tangential_damping": ("float", 1.0)},
-    "effects.rolling": {"mu_r": ("float", 0.01)},
+    "effects.rolling": {"mu_r": ("float", 0.01), "model": ("choice:constant|spring", "constant")},
     "effects.background_damping": {"translational": ("rate", 0.0), "rotational": ("rate", 0.0)},
     "effects.local_damping": {"alpha": ("float", 0.7)},
     "effects.pressure": {"target": ("pressure", 1e5), "max_inertial_number": ("float", 1e-3), "gain": ("float", 1.0)},
@@ -333,7 +333,9 @@ class Scene:
         return float(self.params.get("effects.friction.mu", 0.0)) if "friction" in self.effects else 0.0
 
     def with_mu(self, mu: float) -> Scene:
-        """The same scene at friction coefficient μ (μ = 0 removes the friction effect).
+        """The same scene at friction coefficient μ (μ = 0 removes the friction effect, except beside
+        the rolling spring, ``effects.rolling.model = "spring"``, which keeps its rolling angle in the
+        friction effect's per-contact history: there μ = 0 is a zero Coulomb cap).
 
         Raises
         ------
@@ -345,7 +347,8 @@ class Scene:
             raise ValueError(f"mu: must be finite and >= 0, got {mu!r}")
         params = dict(self.params)
         effects = set(self.effects)
-        if mu == 0.0:
+        spring = "rolling" in effects and params.get("effects.rolling.model", "constant") == "spring"
+        if mu == 0.0 and not spring:
             effects.discard("friction")
             params.pop("effects.friction.mu", None)
         else:

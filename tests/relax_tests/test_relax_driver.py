@@ -186,6 +186,20 @@ def test_rlp_line_series():
     assert Z[-1] <= 4.3 and phi[-1] <= PHI_RCP - 0.05
 
 
+@pytest.mark.slow
+def test_rlp_line_rolling_is_static_and_looser_than_hertz_mindlin():
+    """The rolling-spring RLP scene, N = 1000 (its default), μ = 1: static at the scene's criteria
+    (forces *and* torques: a rolling moment is held, not flipped) and looser than the experiments'
+    φ = 0.555 (Onoda & Liniger) with Z ≈ 4 (measured 2026-12-17: φ = 0.5447, Z = 3.966, 224 800 steps;
+    the N = 1000 seed scatter of φ is ±0.004, so 0.555 is 2.5 of it away; docs/rlp-protocol.md §6)."""
+    r = relax.run(ROOT / "scenes" / "rlp-line-rolling.toml", None, mu=1.0, progress=False)
+    info = r.info
+    assert info["converged"] and info["max_unbalanced_force_ratio"] < 1e-3
+    assert abs(info["pressure"] / 1e4 - 1.0) < 0.01
+    assert r.packing_fraction <= 0.555
+    assert 3.7 <= info["Z"] <= 4.2
+
+
 def test_result_does_not_depend_on_the_clock(tmp_path, monkeypatch, capsys):
     """The same run with a clock that races (every reading 0.25 s later) and a progress line and a
     checkpoint at every chunk boundary gives the bits of a run that prints and checkpoints nothing:

@@ -74,30 +74,30 @@ def test_fresh_cache_dir_compiles_once(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     first = _relax_kernels(_compiled(env))
     assert {
-        "_coordinon_kernel_step_f1r0d2b0l1s1g0i0p0.chunk",
-        "_coordinon_kernel_pairs_f1r0d2c0.pair_forces",
-        "_coordinon_kernel_pairs_f1r0d2c1.pair_forces",
+        "_coordinon_kernel_step_f1r0k0d2b0l1s1g0i0p0.chunk",
+        "_coordinon_kernel_pairs_f1r0k0d2c0.pair_forces",
+        "_coordinon_kernel_pairs_f1r0k0d2c1.pair_forces",
     } <= set(first)
     assert _compiled(env) == []
     assert sorted(p.name for p in (tmp_path / "coordinon_kernels").glob("*.py")) == [
-        "pairs_f1r0d2c0.py",
-        "pairs_f1r0d2c1.py",
-        "step_f1r0d2b0l1s1g0i0p0.py",
+        "pairs_f1r0k0d2c0.py",
+        "pairs_f1r0k0d2c1.py",
+        "step_f1r0k0d2b0l1s1g0i0p0.py",
     ]
 
 
 def test_generated_text_is_the_template_with_its_flags():
-    flags = {"FRIC": True, "ROLL": False, "DMODE": 3, "REC": True}
+    flags = {"FRIC": True, "ROLL": False, "RSPR": False, "DMODE": 3, "REC": True}
     text = G.module_text("pairs", flags)
     template = (ROOT / "relax" / "_tpl_pairs.py").read_text()
-    block = "FRIC = True\nROLL = False\nDMODE = 3\nREC = True\n"
+    block = "FRIC = True\nROLL = False\nRSPR = False\nDMODE = 3\nREC = True\n"
     assert block in text and f"# sources {G._sources_hash()}" in text
     # everything but the stamp and the flag block is the template, line for line
     body = text.split(G._END + "\n", 1)[1]
     assert template.split(G._END + "\n", 1)[1] == body
-    mod = G.kernel_module("pairs", fric=True, roll=False, dmode=3, rec=True)
+    mod = G.kernel_module("pairs", fric=True, roll=False, rspr=False, dmode=3, rec=True)
     assert (mod.FRIC, mod.ROLL, mod.DMODE, mod.REC, mod.ROT) == (True, False, 3, True, True)
-    assert G.kernel_module("pairs", fric=True, roll=False, dmode=3, rec=True) is mod
+    assert G.kernel_module("pairs", fric=True, roll=False, rspr=False, dmode=3, rec=True) is mod
     with pytest.raises(TypeError, match="flags must be exactly"):
         G.kernel_module("pairs", fric=True)
 
@@ -106,7 +106,7 @@ def test_a_changed_source_rewrites_the_generated_module(tmp_path, monkeypatch):
     """numba checks only the time stamp of the file that defines a function, so the hash of every
     source the kernels depend on is part of the generated text: a change rewrites the file."""
     monkeypatch.setattr(G, "_DIR", tmp_path)
-    flags = {"FRIC": False, "ROLL": False, "DMODE": 0, "REC": False}
+    flags = {"FRIC": False, "ROLL": False, "RSPR": False, "DMODE": 0, "REC": False}
     path = tmp_path / "pairs_test.py"
     G._write_if_changed(path, G.module_text("pairs", flags))
     stamp = path.stat().st_mtime_ns
@@ -118,6 +118,6 @@ def test_a_changed_source_rewrites_the_generated_module(tmp_path, monkeypatch):
 
 
 def test_make_chunk_returns_the_generated_kernel():
-    chunk = K.make_chunk(True, False, 2, False, True, True, False)
-    mod = sys.modules["_coordinon_kernel_step_f1r0d2b0l1s1g0i0p0"]
+    chunk = K.make_chunk(True, False, False, 2, False, True, True, False)
+    mod = sys.modules["_coordinon_kernel_step_f1r0k0d2b0l1s1g0i0p0"]
     assert chunk is mod.chunk and (mod.FRIC, mod.LOCAL, mod.SERVO, mod.BG, mod.GRAV) == (True, True, True, False, False)

@@ -164,7 +164,7 @@ def test_frictionless_kernel_has_no_rotation_or_history():
     assert e0.w.size == 0 and e0.hist.size == 0 and e0.tq.size == 0
     assert e1.w.shape == (100, 3) and e1.hist.shape[0] == e1.nbj.shape[0]
     assert e0.kernel is not e1.kernel
-    assert K.make_chunk(False, False, 0, False, False, False, False) is e0.kernel
+    assert K.make_chunk(False, False, False, 0, False, False, False, False) is e0.kernel
 
 
 @pytest.mark.parametrize("mu", [0.0, 0.5])

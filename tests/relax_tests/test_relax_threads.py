@@ -222,7 +222,7 @@ def test_cross_pairs_of_an_unsorted_packing_give_the_serial_bits(data_small, mu)
         nl = K.NeighbourList(e.start, e.nbj, e.nbs.reshape(-1), hist.reshape(-1), e.xref, e.box_ref, e.periodic)
         g = K.Grains(e.R, e.inv_m, e.sq_inv_m, e.inv_I)
         if threaded:
-            par = kernel_module("ppairs", fric=fric, roll=False, dmode=2)
+            par = kernel_module("ppairs", fric=fric, roll=False, rspr=False, dmode=2)
             cross = par.cross_structure(e.start, e.nbj, 2)
             assert cross.ck.shape[0] > 0.3 * e.start[-1]  # many cross pairs
             with _threads.numba_threads(2):
@@ -233,7 +233,9 @@ def test_cross_pairs_of_an_unsorted_packing_give_the_serial_bits(data_small, mu)
             empty = K.Records(
                 np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, np.bool_), np.zeros(0, np.bool_), e.rec_w
             )
-            sums = kernel_module("pairs", fric=fric, roll=False, dmode=2, rec=False).pair_forces(m, g, nl, law, empty)
+            sums = kernel_module("pairs", fric=fric, roll=False, rspr=False, dmode=2, rec=False).pair_forces(
+                m, g, nl, law, empty
+            )
         out.append((f, tq, stiff, hist, sums))
     (f1, t1, s1, h1, r1), (f2, t2, s2, h2, r2) = out
     assert np.array_equal(f1, f2) and np.array_equal(s1, s2) and np.array_equal(h1, h2) and r1 == r2
