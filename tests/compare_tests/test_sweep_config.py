@@ -283,10 +283,13 @@ def test_generator_packing_errors_name_the_field(tmp_path):
     check(single + "[generator]\npacking = 3", "expected a string")
 
 
-@pytest.mark.parametrize("name", ["paper.toml", "paper-small.toml", "smoke.toml"])
+@pytest.mark.parametrize("name", ["paper.toml", "paper-small.toml", "smoke.toml", "paper-rolling.toml"])
 def test_shipped_sweep_files_parse(name):
     path = ROOT / "sweeps" / name
     cfg = load_sweep(path, check_targets=False)
+    if name == "paper-rolling.toml":  # the RLP line alone, with the rolling-spring scene
+        assert cfg.protocols == ("rlp",) and Path(cfg.rlp_scene).name == "rlp-line-rolling.toml"
+        return
     assert set(cfg.protocols) == {"rcp", "rlp"}
     if name == "smoke.toml":  # reads the shipped packing instead of generating one
         assert cfg.packing == ROOT / "data_small" / "ls_n300_s1.h5" and cfg.generator == {}

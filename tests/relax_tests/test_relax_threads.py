@@ -158,6 +158,17 @@ def _assert_same_engines(a, b):
             0.0,
             dict(effects__hertz__damping="viscous", effects__hertz__gamma=1e5, effects__rolling__mu_r=0.05),
         ),
+        # the rolling spring: its angle is per-entry history, written once by the block that owns the pair
+        (
+            ("rolling", "local_damping"),
+            0.5,
+            dict(
+                effects__hertz__damping="restitution",
+                effects__rolling__mu_r=0.05,
+                effects__rolling__model="spring",
+                effects__local_damping__alpha=0.7,
+            ),
+        ),
         # FIRE's sums run serially in grain order in the threaded kernel too
         (
             ("fire", "local_damping"),
