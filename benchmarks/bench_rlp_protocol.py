@@ -191,7 +191,7 @@ def _runs():
         for mu in (0.1, 0.3, MU_INF):
             add("spring", "spring0.03", mu, 2000, seed, spring(0.03))
     add("spring", "spring0.03", 0.0, 2000, 1, spring(0.03))
-    for mu in (0.1, 1.0):
+    for mu in (0.1, 1.0, MU_INF):
         add("spring_n10k", "spring0.03", mu, 10000, 1, spring(0.03))
     # P -> 0 with the rolling spring: does the packing stay static as it is unloaded?
     add("spring_decomp", "spring0.03_decomp", 1.0, 2000, 1, spring(0.03), decompress=True)

@@ -88,6 +88,21 @@ def forget_history(k3, hist):
 
 
 @njit(inline="always", **JIT_FAST)
+def into_tangent_plane(h0, h1, h2, n0, n1, n2):
+    """A contact's history vector (Mindlin ξ, rolling angle θ_r) carried into the tangent plane of
+    the current normal n, its length kept: the projection ξ_p = ξ − (ξ·n) n is scaled by
+    |ξ|/|ξ_p| = (1 − h_n²/|ξ|²)^(−1/2) ≈ 1 + h_n²/(2|ξ|²), to O(h_n⁴)."""
+    hm2 = h0 * h0 + h1 * h1 + h2 * h2
+    if hm2 > 0.0:
+        hn = h0 * n0 + h1 * n1 + h2 * n2
+        sc = 1.0 + 0.5 * hn * hn / hm2
+        h0 = (h0 - hn * n0) * sc
+        h1 = (h1 - hn * n1) * sc
+        h2 = (h2 - hn * n2) * sc
+    return h0, h1, h2
+
+
+@njit(inline="always", **JIT_FAST)
 def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, mj_inv, v, w, hist, law):
     """The contact law of a list entry (i, j) in contact (r² < σ²): Hertz normal force, normal
     damping, Mindlin spring with Coulomb cap (FRIC), rolling resistance (ROLL).  Inlined into
@@ -186,15 +201,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         h0 = hist[kh]
         h1 = hist[kh + ONE]
         h2 = hist[kh + TWO]
-        hm2 = h0 * h0 + h1 * h1 + h2 * h2
-        if hm2 > 0.0:
-            hn = h0 * n0 + h1 * n1 + h2 * n2
-            # project into the tangent plane and restore the length:
-            # |ξ|²/|ξ_p|² = hm2/(hm2 - hn²), sqrt ≈ 1 + hn²/(2 hm2) to O(hn⁴)
-            sc = 1.0 + 0.5 * hn * hn / hm2
-            h0 = (h0 - hn * n0) * sc
-            h1 = (h1 - hn * n1) * sc
-            h2 = (h2 - hn * n2) * sc
+        h0, h1, h2 = into_tangent_plane(h0, h1, h2, n0, n1, n2)
         h0 += vt0 * hdt
         h1 += vt1 * hdt
         h2 += vt2 * hdt
@@ -226,13 +233,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
             r0 = hist[kr3]
             r1 = hist[kr3 + ONE]
             r2_ = hist[kr3 + TWO]
-            rm2 = r0 * r0 + r1 * r1 + r2_ * r2_
-            if rm2 > 0.0:  # into the new tangent plane, length kept (as the Mindlin spring)
-                rn = r0 * n0 + r1 * n1 + r2_ * n2
-                sc = 1.0 + 0.5 * rn * rn / rm2
-                r0 = (r0 - rn * n0) * sc
-                r1 = (r1 - rn * n1) * sc
-                r2_ = (r2_ - rn * n2) * sc
+            r0, r1, r2_ = into_tangent_plane(r0, r1, r2_, n0, n1, n2)
             r0 += q0 * hdt
             r1 += q1 * hdt
             r2_ += q2 * hdt

@@ -72,3 +72,20 @@ def binary_restitution(damping, e_in, v, max_steps=400000):
         if touched and gap <= 0:
             return (e.v[1, 2] - e.v[0, 2]) / v
     raise AssertionError("the grains did not separate")
+
+
+def assert_resumes_bit_for_bit(scene, tmp_path, steps=3_000, split=1_400):
+    """Run ``scene`` for ``steps`` in one go, and again checkpointed at ``split`` and resumed to
+    ``steps``: positions, velocities and tangential forces must be the same bits.  Returns the
+    checkpoint path (for tests that go on to refuse it)."""
+    from relax import driver
+
+    whole = driver.run(scene, progress=False, max_steps=steps)
+    ck = tmp_path / "c.ckpt.h5"
+    driver.run(scene, progress=False, max_steps=split, checkpoint=ck)
+    resumed = driver.run(scene, progress=False, max_steps=steps, checkpoint=ck, resume=True)
+    assert resumed.info["steps"] == whole.info["steps"] == steps
+    np.testing.assert_array_equal(resumed.positions, whole.positions)
+    np.testing.assert_array_equal(resumed.velocities, whole.velocities)
+    np.testing.assert_array_equal(resumed.contacts["ft"], whole.contacts["ft"])
+    return ck

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from relax_helpers import assert_resumes_bit_for_bit
 from relax_helpers import engine as make_engine
 
 from hardpack.builtin import resolve
@@ -105,15 +106,7 @@ def test_fire_rlp_hard_cases_stay_finite(params):
 
 def test_fire_resumes_bit_for_bit(tmp_path):
     # FIRE's a and its step count live in prm, so a checkpoint carries them
-    sc = _rlp()
-    whole = driver.run(sc, progress=False, max_steps=3_000)
-    ck = tmp_path / "c.ckpt.h5"
-    driver.run(sc, progress=False, max_steps=1_400, checkpoint=ck)
-    resumed = driver.run(sc, progress=False, max_steps=3_000, checkpoint=ck, resume=True)
-    assert resumed.info["steps"] == whole.info["steps"] == 3_000
-    np.testing.assert_array_equal(resumed.positions, whole.positions)
-    np.testing.assert_array_equal(resumed.velocities, whole.velocities)
-    np.testing.assert_array_equal(resumed.contacts["ft"], whole.contacts["ft"])
+    assert_resumes_bit_for_bit(_rlp(), tmp_path)
 
 
 @pytest.mark.parametrize("key, bad", [("alpha_start", 0.0), ("f_alpha", 1.5), ("n_min", -1)])

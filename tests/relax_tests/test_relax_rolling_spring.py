@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from relax_helpers import ESTAR, engine, hertz_force
+from relax_helpers import ESTAR, assert_resumes_bit_for_bit, engine, hertz_force
 
 from relax import _kernels_step as K
 from relax import driver
@@ -178,14 +178,7 @@ def test_two_grains_without_contact_stay_at_rest():
 
 def test_spring_resumes_bit_for_bit(tmp_path):
     sc = _rlp(mu=1.0, mu_r=0.1)
-    whole = driver.run(sc, progress=False, max_steps=3_000)
-    ck = tmp_path / "c.ckpt.h5"
-    driver.run(sc, progress=False, max_steps=1_400, checkpoint=ck)
-    resumed = driver.run(sc, progress=False, max_steps=3_000, checkpoint=ck, resume=True)
-    assert resumed.info["steps"] == whole.info["steps"] == 3_000
-    np.testing.assert_array_equal(resumed.positions, whole.positions)
-    np.testing.assert_array_equal(resumed.velocities, whole.velocities)
-    np.testing.assert_array_equal(resumed.contacts["ft"], whole.contacts["ft"])
+    ck = assert_resumes_bit_for_bit(sc, tmp_path)
     # a checkpoint of the constant-torque model is refused in words (by the scene's fingerprint,
     # and by the engine itself for a state handed to it directly)
     const = dataclasses.replace(sc, params={**sc.params, "effects.rolling.model": "constant"})
