@@ -49,6 +49,29 @@ def rotates(effects: frozenset) -> bool:
     return "friction" in effects or "rolling" in effects
 
 
+def rolling_spring(effects: frozenset, params: dict) -> bool:
+    """Whether the rolling resistance is the elastic–plastic spring (``effects.rolling.model``).
+
+    Raises
+    ------
+    ValueError
+        For the spring without the friction effect (its angle is kept in the friction history)
+        or with gravity walls (the wall contacts keep no angle); the message names the fix.
+    """
+    spring = "rolling" in effects and params.get("effects.rolling.model", "constant") == "spring"
+    if spring and "friction" not in effects:
+        raise ValueError(
+            "effects.rolling.model = 'spring' needs an [effects.friction] table (the rolling angle "
+            "is kept beside the Mindlin displacement); add one (mu = 0 is allowed) or use model = 'constant'"
+        )
+    if spring and "gravity" in effects:
+        raise ValueError(
+            "effects.rolling.model = 'spring' is not available with walls ([effects.gravity]): the wall "
+            "contacts keep no rolling angle; use model = 'constant' there"
+        )
+    return spring
+
+
 def tsuji_alpha(e: float) -> float:
     """Tsuji's damping prefactor α(e) for Hertz contacts (polynomial fit used by LAMMPS ``tsuji``)."""
     return 1.2728 - 4.2783 * e + 11.087 * e**2 - 22.348 * e**3 + 27.467 * e**4 - 18.022 * e**5 + 4.8218 * e**6

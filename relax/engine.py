@@ -26,7 +26,7 @@ from . import _engine_tables
 from . import _kernels_step as K
 from ._engine_prm import parameter_vector
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
-from .effects import NORMAL_DAMPING, rotates
+from .effects import NORMAL_DAMPING, rolling_spring, rotates
 
 
 def spatial_order(positions, radii, box) -> np.ndarray:
@@ -88,17 +88,7 @@ class Engine:
         radii = np.asarray(radii)[self.order]
         self.roll = "rolling" in self.effects
         #: the rolling resistance is the elastic–plastic spring (a rolling angle per contact)
-        self.rspr = self.roll and params.get("effects.rolling.model", "constant") == "spring"
-        if self.rspr and "friction" not in self.effects:
-            raise ValueError(
-                "effects.rolling.model = 'spring' needs an [effects.friction] table (the rolling angle "
-                "is kept beside the Mindlin displacement); add one (mu = 0 is allowed) or use model = 'constant'"
-            )
-        if self.rspr and "gravity" in self.effects:
-            raise ValueError(
-                "effects.rolling.model = 'spring' is not available with walls ([effects.gravity]): the wall "
-                "contacts keep no rolling angle; use model = 'constant' there"
-            )
+        self.rspr = rolling_spring(self.effects, params)
         # the spring model keeps the tangential history even at μ = 0 (a zero Coulomb cap)
         self.fric = "friction" in self.effects and (mu > 0 or self.rspr)
         #: history columns per list entry: Mindlin displacement (3), and the rolling angle (3)
