@@ -88,10 +88,14 @@ def forget_history(k3, hist):
 
 
 @njit(inline="always", **JIT_FAST)
-def into_tangent_plane(h0, h1, h2, n0, n1, n2):
-    """A contact's history vector (Mindlin ξ, rolling angle θ_r) carried into the tangent plane of
-    the current normal n, its length kept: the projection ξ_p = ξ − (ξ·n) n is scaled by
-    |ξ|/|ξ_p| = (1 − h_n²/|ξ|²)^(−1/2) ≈ 1 + h_n²/(2|ξ|²), to O(h_n⁴)."""
+def advanced_history(hist, kh, n0, n1, n2, u0, u1, u2, hdt):
+    """A contact's history vector ``hist[kh:kh+3]`` (Mindlin ξ, rolling angle θ_r) one step on:
+    carried into the tangent plane of the current normal n, its length kept (the projection
+    ξ_p = ξ − (ξ·n) n scaled by |ξ|/|ξ_p| = (1 − h_n²/|ξ|²)^(−1/2) ≈ 1 + h_n²/(2|ξ|²), to
+    O(h_n⁴)), plus its rate ``u`` (tangential) times ``hdt``.  Returned, not written back."""
+    h0 = hist[kh]
+    h1 = hist[kh + ONE]
+    h2 = hist[kh + TWO]
     hm2 = h0 * h0 + h1 * h1 + h2 * h2
     if hm2 > 0.0:
         hn = h0 * n0 + h1 * n1 + h2 * n2
@@ -99,7 +103,7 @@ def into_tangent_plane(h0, h1, h2, n0, n1, n2):
         h0 = (h0 - hn * n0) * sc
         h1 = (h1 - hn * n1) * sc
         h2 = (h2 - hn * n2) * sc
-    return h0, h1, h2
+    return h0 + u0 * hdt, h1 + u1 * hdt, h2 + u2 * hdt
 
 
 @njit(inline="always", **JIT_FAST)
@@ -198,13 +202,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         vt0 = c0 - cn * n0
         vt1 = c1 - cn * n1
         vt2 = c2 - cn * n2
-        h0 = hist[kh]
-        h1 = hist[kh + ONE]
-        h2 = hist[kh + TWO]
-        h0, h1, h2 = into_tangent_plane(h0, h1, h2, n0, n1, n2)
-        h0 += vt0 * hdt
-        h1 += vt1 * hdt
-        h2 += vt2 * hdt
+        h0, h1, h2 = advanced_history(hist, kh, n0, n1, n2, vt0, vt1, vt2, hdt)
         etat = xt * eta
         ft0 = -kt * h0 - etat * vt0
         ft1 = -kt * h1 - etat * vt1
@@ -230,13 +228,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
         q2 -= qn * n2
         if RSPR:
             kr3 = kh + THREE
-            r0 = hist[kr3]
-            r1 = hist[kr3 + ONE]
-            r2_ = hist[kr3 + TWO]
-            r0, r1, r2_ = into_tangent_plane(r0, r1, r2_, n0, n1, n2)
-            r0 += q0 * hdt
-            r1 += q1 * hdt
-            r2_ += q2 * hdt
+            r0, r1, r2_ = advanced_history(hist, kr3, n0, n1, n2, q0, q1, q2, hdt)
             krs = RSTIFF * mur * mur * rstar * rstar * kn
             kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R*²): the spin's share of the bound
             m0 = krs * r0

@@ -49,6 +49,11 @@ def rotates(effects: frozenset) -> bool:
     return "friction" in effects or "rolling" in effects
 
 
+def declares_rolling_spring(effects, params: dict) -> bool:
+    """Whether ``effects``/``params`` declare the elastic–plastic rolling spring (no checks)."""
+    return "rolling" in effects and params.get("effects.rolling.model", "constant") == "spring"
+
+
 def rolling_spring(effects: frozenset, params: dict) -> bool:
     """Whether the rolling resistance is the elastic–plastic spring (``effects.rolling.model``).
 
@@ -58,7 +63,7 @@ def rolling_spring(effects: frozenset, params: dict) -> bool:
         For the spring without the friction effect (its angle is kept in the friction history)
         or with gravity walls (the wall contacts keep no angle); the message names the fix.
     """
-    spring = "rolling" in effects and params.get("effects.rolling.model", "constant") == "spring"
+    spring = declares_rolling_spring(effects, params)
     if spring and "friction" not in effects:
         raise ValueError(
             "effects.rolling.model = 'spring' needs an [effects.friction] table (the rolling angle "

@@ -17,7 +17,7 @@ from typing import Any
 
 from hardpack.validate import toml_line
 
-from .effects import ALL_EFFECTS, NORMAL_DAMPING
+from .effects import ALL_EFFECTS, NORMAL_DAMPING, declares_rolling_spring
 from .material import Material
 from .units import parse_quantity
 
@@ -347,8 +347,7 @@ class Scene:
             raise ValueError(f"mu: must be finite and >= 0, got {mu!r}")
         params = dict(self.params)
         effects = set(self.effects)
-        spring = "rolling" in effects and params.get("effects.rolling.model", "constant") == "spring"
-        if mu == 0.0 and not spring:
+        if mu == 0.0 and not declares_rolling_spring(effects, params):
             effects.discard("friction")
             params.pop("effects.friction.mu", None)
         else:
