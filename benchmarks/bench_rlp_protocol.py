@@ -193,6 +193,10 @@ def _runs():
     add("spring", "spring0.03", 0.0, 2000, 1, spring(0.03))
     for mu in (0.1, 1.0, MU_INF):
         add("spring_n10k", "spring0.03", mu, 10000, 1, spring(0.03))
+    # the paper's N with more seeds, at the two frictions where the spring matters (2026-12-17)
+    for seed in (2, 3):
+        for mu in (1.0, MU_INF):
+            add("spring_n10k_seeds", "spring0.03", mu, 10000, seed, spring(0.03))
     # P -> 0 with the rolling spring: does the packing stay static as it is unloaded?
     add("spring_decomp", "spring0.03_decomp", 1.0, 2000, 1, spring(0.03), decompress=True)
     return R
