@@ -197,6 +197,12 @@ def _runs():
     for seed in (2, 3):
         for mu in (1.0, MU_INF):
             add("spring_n10k_seeds", "spring0.03", mu, 10000, seed, spring(0.03))
+    # a cheaper route with the spring? preload (static at a higher pressure, where the grains are
+    # effectively softer and a run needs fewer steps), then unload to 10 kPa (2026-12-17)
+    for pre in (1e5, 1e6):
+        for unload in (1e-2, 1e-4):
+            over = {**spring(0.03), "protocol.preload_pressure": pre, "protocol.unload_inertial_number": unload}
+            add("spring_preload", f"spring0.03_pre{int(pre)}_u{unload:g}", 1.0, 2000, 1, over)
     # P -> 0 with the rolling spring: does the packing stay static as it is unloaded?
     add("spring_decomp", "spring0.03_decomp", 1.0, 2000, 1, spring(0.03), decompress=True)
     return R

@@ -16,7 +16,9 @@ About 2-3 min on the 2-core machine, numba compilation included.
 Stored references in ``benchmarks/results/``: ``bit_identity_5efc172.json`` (before issue 14's
 restructuring) and ``bit_identity_5c9ffee.json`` (after the three N = 1000/2000 data_small files
 were re-made, 2026-12-17: the five relax cases that read them changed input, the other twelve
-digests equal 5efc172's).  Compare kernel changes against the newest.
+digests equal 5efc172's).  Compare kernel changes against the newest.  The rolling columns of
+the contact table (``rolling_torque``, ``rolling_full``, 2026-12-17) are newer than 5c9ffee: compare
+with it using ``--without rolling_torque,rolling_full`` (17 of 17 identical when they were added).
 """
 
 from __future__ import annotations
@@ -35,13 +37,13 @@ SCENES = ROOT / "scenes"
 DATA = ROOT / "data_small"
 
 
-def digest(packing, extra=()) -> str:
-    """SHA-256 over the packing's arrays (sorted by name) and ``extra`` values."""
+def digest(packing, extra=(), without=()) -> str:
+    """SHA-256 over the packing's arrays (sorted by name, leaving out the columns ``without``) and ``extra`` values."""
     h = hashlib.sha256()
     for arr in (packing.positions, packing.radii, packing.box):
         h.update(np.ascontiguousarray(arr).tobytes())
     for group in (packing.particle_data, packing.contacts or {}):
-        for k in sorted(group):
+        for k in sorted(set(group) - set(without)):
             h.update(k.encode())
             h.update(np.ascontiguousarray(group[k]).tobytes())
     for v in extra:
@@ -120,6 +122,12 @@ def main(argv=None) -> int:
     ap.add_argument("-o", "--output", type=Path, help="write the digests to this JSON file")
     ap.add_argument("--compare", type=Path, help="compare with a JSON file written by -o; rc 1 on any difference")
     ap.add_argument("--only", help="comma-separated case names")
+    ap.add_argument(
+        "--without",
+        default="",
+        help="comma-separated particle/contact columns left out of the digests: compares a revision "
+        "that adds output columns (e.g. rolling_torque,rolling_full) with one before them",
+    )
     args = ap.parse_args(argv)
     import hardpack
 
@@ -130,7 +138,7 @@ def main(argv=None) -> int:
         out = {}
         for name in names:
             packing, extra = table[name]()
-            out[name] = digest(packing, extra)
+            out[name] = digest(packing, extra, [c for c in args.without.split(",") if c])
             print(f"{name:36s} {out[name][:16]}", flush=True)
             if name == "ls_n300_s1_command":
                 # the shipped file must be what its command makes

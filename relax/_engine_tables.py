@@ -27,7 +27,8 @@ def contact_table(engine) -> dict:
         ``i, j`` (int64, input order), ``shift`` (M,3 int32; x_j + shift·L − x_i is the
         separation), ``overlap`` (M, length unit), ``fn`` (M,3, N: normal force on j from i),
         ``ft`` (M,3, N: tangential force on j from i), ``sliding`` (M, bool), ``rij`` (M,3,
-        length unit).
+        length unit); with rolling resistance also ``rolling_torque`` (M,3, N·m: the rolling
+        torque on j from i, on i minus it) and ``rolling_full`` (M, bool: |M_r| = μ_r R* F_n).
     """
     on = np.flatnonzero(engine.rec_on[: engine.start[-1]])
     rows = np.repeat(np.arange(engine.n, dtype=np.int64), np.diff(engine.start))
@@ -35,7 +36,7 @@ def contact_table(engine) -> dict:
     j = engine.nbj[on].astype(np.int64)
     shift = engine.nbs[on].astype(np.int32)
     rij = engine.x[j] + shift * engine.box - engine.x[i]
-    return {
+    table = {
         "i": engine.order[i],
         "j": engine.order[j],
         "shift": shift,
@@ -45,6 +46,10 @@ def contact_table(engine) -> dict:
         "sliding": engine.rec_slide[on].copy(),
         "rij": rij,
     }
+    if engine.roll:
+        table["rolling_torque"] = engine.rec_mr[on] * engine.energy_j
+        table["rolling_full"] = engine.rec_rfull[on].copy()
+    return table
 
 
 def wall_table(engine) -> dict:

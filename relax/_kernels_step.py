@@ -87,7 +87,8 @@ class Motion(NamedTuple):
     f: np.ndarray  #: (N, 3) net force (Gℓ²): contacts, walls, gravity
     tq: np.ndarray  #: (N, 3) or (0, 3) torques (Gℓ³)
     stiff: np.ndarray  #: (N,) Gershgorin row sums, a bound on ω_i² (1/τ²); > 0 iff grain i touches something
-    hw: np.ndarray  #: (N, 2, 2) or (0, 2, 2) Mindlin displacement of the floor and lid contacts (ℓ)
+    hw: np.ndarray  #: (N, 2, 2) or (0, 2, 2) Mindlin displacement of the floor and lid contacts (ℓ); RSPR: (N, 2, 4),
+    #: then their rolling angle (rad)
     box: np.ndarray  #: (3,) box lengths (ℓ); the servo strains it
 
 
@@ -112,6 +113,8 @@ class Records(NamedTuple):
     slide: np.ndarray  #: (M,) bool, |F_t| at the Coulomb cap
     on: np.ndarray  #: (M,) bool, entry in contact
     wall: np.ndarray  #: (N, 2, 6) floor and lid: (in contact, δ, F_n, F_t,x, F_t,y, sliding), or (0, 2, 6)
+    mr: np.ndarray  #: (M, 3) rolling torque on j from i (Gℓ³; on i: minus it), or (0, 3) without rolling
+    rfull: np.ndarray  #: (M,) bool, |M_r| = μ_r R* F_n (rolling fully mobilised), or (0,) without rolling
 
 
 class PairLaw(NamedTuple):

@@ -133,11 +133,11 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
     -------
     tuple
         ``(fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta,
-        slide)``: the force on i; n × F_t (the friction torque per unit radius, on i and on j);
+        slide, rfull)``: the force on i; n × F_t (the friction torque per unit radius, on i and on j);
         the rolling torque on j (on i: minus it); the stiffness k_c of the Gershgorin bound;
         F_n; the centre distance; δ/σ; and, for the recording loop, F_t on i, the unit normal
-        (from i to j), δ and the Coulomb flag.  Writes the entry's tangential history (and,
-        with RSPR, its rolling history).
+        (from i to j), δ, the Coulomb flag and the rolling flag (|M_r| = μ_r R* F_n).  Writes the
+        entry's tangential history (and, with RSPR, its rolling history).
 
     Notes
     -----
@@ -187,6 +187,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
     fi2 = -fn * n2
     kk = kn
     slide = False
+    rfull = False
     kh = k3 + k3 if RSPR else k3
     if FRIC:
         kt = g8 * sq
@@ -237,6 +238,7 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
             mcap = mur * rstar * fn
             mm2 = m0 * m0 + m1 * m1 + m2 * m2
             if mm2 > mcap * mcap:  # fully mobilised: torque at the cap, the angle cut back with it
+                rfull = True
                 c = mcap / math.sqrt(mm2)
                 m0 *= c
                 m1 *= c
@@ -249,13 +251,14 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
             hist[kr3 + TWO] = r2_
         else:
             qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+            rfull = qm >= weps  # the torque at its full size μ_r R* F_n (below weps it is scaled down)
             if qm < weps:
                 qm = weps
             mr = mur * rstar * fn / qm
             m0 = mr * q0
             m1 = mr * q1
             m2 = mr * q2
-    return fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta, slide
+    return fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta, slide, rfull
 
 
 @njit(**JIT_FAST)
@@ -322,9 +325,11 @@ def pair_forces(m, g, nl, law, rec):
                     rec.on[k] = False
                 continue
             mj_inv = inv_m[j]
-            (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, ft0, ft1, ft2, n0, n1, n2, delta, slide) = pair_law(
+            law_out = pair_law(
                 k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi2, mi_inv, mj_inv, v, w, hist, law
             )
+            (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov) = law_out[:13]
+            (ft0, ft1, ft2, n0, n1, n2, delta, slide, rfull) = law_out[13:]
             if ov > maxov:
                 maxov = ov
             if FRIC:
@@ -364,6 +369,11 @@ def pair_forces(m, g, nl, law, rec):
                     rec.ft[k3] = -ft0
                     rec.ft[k3 + ONE] = -ft1
                     rec.ft[k3 + TWO] = -ft2
+                if ROLL:
+                    rec.mr[k3] = m0
+                    rec.mr[k3 + ONE] = m1
+                    rec.mr[k3 + TWO] = m2
+                    rec.rfull[k] = rfull
         f[i3] += fa0
         f[i3 + ONE] += fa1
         f[i3 + TWO] += fa2
@@ -386,8 +396,9 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
     into the grain) and z = L_z (side 1, −z).
 
     Hertz with R* = R_i (a wall of the grains' material); with friction a Mindlin spring
-    on the wall contact (history ``m.hw[i, side]`` in the xy plane); with rolling
-    resistance a torque against the grain's spin in the xy plane.  Adds to the pair
+    on the wall contact (history ``m.hw[i, side, :2]`` in the xy plane); with rolling
+    resistance a torque against the grain's spin in the xy plane (RSPR: the rolling spring,
+    its angle in ``m.hw[i, side, 2:]``).  Adds to the pair
     loop's ``f``, ``tq`` and ``stiff``; with ``rec`` writes ``rec_w``.  Returns the
     number of wall contacts.
     """
@@ -413,6 +424,9 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                 if FRIC:
                     hw[i, side, 0] = 0.0
                     hw[i, side, 1] = 0.0
+                if RSPR:
+                    hw[i, side, 2] = 0.0
+                    hw[i, side, 3] = 0.0
                 if rec:
                     rec_w[i, side, 0] = 0.0
                 continue
@@ -450,16 +464,37 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                 tq[i, 0] += Ri * sgn * ft1
                 tq[i, 1] -= Ri * sgn * ft0
             if ROLL:
-                # rolling resistance against the (non-spinning) wall: the same
-                # constant-torque law as between grains, R* = R_i, normal ±z
+                # rolling resistance against the (non-spinning) wall: the law between grains with
+                # R* = R_i and the normal ±z, so the relative spin's tangential part is (ω_x, ω_y)
                 q0 = w[i, 0]
                 q1 = w[i, 1]
-                qm = math.sqrt(q0 * q0 + q1 * q1)
-                if qm < weps:
-                    qm = weps
-                mr = mur * Ri * fn / qm
-                tq[i, 0] -= mr * q0
-                tq[i, 1] -= mr * q1
+                if RSPR:
+                    # the rolling spring: θ_r += ω_t dt, torque −k_r θ_r on the grain, |k_r θ_r| ≤ μ_r R F_n
+                    r0 = hw[i, side, 2] + q0 * hdt
+                    r1 = hw[i, side, 3] + q1 * hdt
+                    krs = RSTIFF * mur * mur * Ri * Ri * kn
+                    kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R_i²)
+                    m0 = krs * r0
+                    m1 = krs * r1
+                    mcap = mur * Ri * fn
+                    mm2 = m0 * m0 + m1 * m1
+                    if mm2 > mcap * mcap:  # fully mobilised: the torque at the cap, the angle cut back with it
+                        c = mcap / math.sqrt(mm2)
+                        m0 *= c
+                        m1 *= c
+                        r0 *= c
+                        r1 *= c
+                    hw[i, side, 2] = r0
+                    hw[i, side, 3] = r1
+                    tq[i, 0] -= m0
+                    tq[i, 1] -= m1
+                else:
+                    qm = math.sqrt(q0 * q0 + q1 * q1)
+                    if qm < weps:
+                        qm = weps
+                    mr = mur * Ri * fn / qm
+                    tq[i, 0] -= mr * q0
+                    tq[i, 1] -= mr * q1
             stiff[i] += 2.0 * kk * inv_m[i]
             nwall += 1
             if rec:

@@ -135,30 +135,28 @@ def cross_pass(
                     con[c] = False
                     continue
                 con[c] = True
-                (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d, _sl) = (
-                    pair_law(
-                        k3,
-                        j3,
-                        dx0,
-                        dx1,
-                        dx2,
-                        r2,
-                        Ri,
-                        Rj,
-                        sig,
-                        vi0,
-                        vi1,
-                        vi2,
-                        wi0,
-                        wi1,
-                        wi2,
-                        mi_inv,
-                        inv_m[j],
-                        v,
-                        w,
-                        hist,
-                        law,
-                    )
+                (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _a, _b, _c, _e, _g, _h, _d, _sl, _rf) = pair_law(
+                    k3,
+                    j3,
+                    dx0,
+                    dx1,
+                    dx2,
+                    r2,
+                    Ri,
+                    Rj,
+                    sig,
+                    vi0,
+                    vi1,
+                    vi2,
+                    wi0,
+                    wi1,
+                    wi2,
+                    mi_inv,
+                    inv_m[j],
+                    v,
+                    w,
+                    hist,
+                    law,
                 )
                 if ov > maxov:
                     maxov = ov
@@ -339,7 +337,7 @@ def block_pass(m, g, nl, law, cross, work, want_sums):
                         forget_history(k3, hist)
                         continue
                     mj_inv = inv_m[j]
-                    (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _f0, _f1, _f2, _n0, _n1, _n2, _d, _sl) = (
+                    (fi0, fi1, fi2, t0, t1, t2, m0, m1, m2, kk, fn, r, ov, _a, _b, _c, _e, _g, _h, _d, _sl, _rf) = (
                         pair_law(
                             k3,
                             j3,

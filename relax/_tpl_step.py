@@ -423,7 +423,14 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
         )
         if rec:
             fr = Records(
-                records.fn.reshape(-1), records.ft.reshape(-1), records.ov, records.slide, records.on, records.wall
+                records.fn.reshape(-1),
+                records.ft.reshape(-1),
+                records.ov,
+                records.slide,
+                records.on,
+                records.wall,
+                records.mr.reshape(-1),
+                records.rfull,
             )
             vir, sumfn, ncont, maxov, om2 = pairs_rec(fm, grains, fl, law, fr)
         elif PAR:

@@ -60,19 +60,14 @@ def rolling_spring(effects: frozenset, params: dict) -> bool:
     Raises
     ------
     ValueError
-        For the spring without the friction effect (its angle is kept in the friction history)
-        or with gravity walls (the wall contacts keep no angle); the message names the fix.
+        For the spring without the friction effect (its angle is kept in the friction history);
+        the message names the fix.
     """
     spring = declares_rolling_spring(effects, params)
     if spring and "friction" not in effects:
         raise ValueError(
             "effects.rolling.model = 'spring' needs an [effects.friction] table (the rolling angle "
             "is kept beside the Mindlin displacement); add one (mu = 0 is allowed) or use model = 'constant'"
-        )
-    if spring and "gravity" in effects:
-        raise ValueError(
-            "effects.rolling.model = 'spring' is not available with walls ([effects.gravity]): the wall "
-            "contacts keep no rolling angle; use model = 'constant' there"
         )
     return spring
 

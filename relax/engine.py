@@ -13,7 +13,8 @@ x, v, f : (N, 3)            positions, velocities, net contact (+gravity) force
 w, tq   : (N, 3) or (0, 3)  angular velocity and torque (only if grains rotate)
 hist    : (M, 3), (M, 6) or (0, 3)  Mindlin tangential displacement (only with friction), then
           the rolling angle (rolling model "spring")
-hw      : (N, 2, 2) or (0, 2, 2)  the same for the floor and lid contacts (friction with gravity walls)
+hw      : (N, 2, 2), (N, 2, 4) or (0, 2, 2)  the same for the floor and lid contacts (friction with
+          gravity walls): the Mindlin displacement (x, y), then the rolling angle (x, y; model "spring")
 """
 
 from __future__ import annotations
@@ -131,7 +132,7 @@ class Engine:
         self.nbj = np.zeros(cap, np.int64)
         self.nbs = np.zeros((cap, 3), np.int32)
         self.hist = np.zeros((cap, self.hist_width)) if self.fric else np.zeros((0, 3))
-        self.hw = np.zeros((n, 2, 2)) if (self.fric and self.grav) else np.zeros((0, 2, 2))
+        self.hw = np.zeros((n, 2, 4 if self.rspr else 2)) if (self.fric and self.grav) else np.zeros((0, 2, 2))
         self.stats = np.zeros(K.N_STATS)
         self.prm = parameter_vector(self, params)
         self.threads = 1
@@ -235,9 +236,21 @@ class Engine:
                 self.rec_slide = np.zeros(cap, np.bool_)
                 self.rec_on = np.zeros(cap, np.bool_)
                 self.rec_w = np.zeros((self.n, 2, 6)) if self.grav else self._emptyw
-                rec = K.Records(self.rec_fn, self.rec_ft, self.rec_ov, self.rec_slide, self.rec_on, self.rec_w)
+                self.rec_mr = np.zeros((cap, 3)) if self.roll else self._empty3
+                self.rec_rfull = np.zeros(cap, np.bool_) if self.roll else self._emptyb
+                rec = K.Records(
+                    self.rec_fn,
+                    self.rec_ft,
+                    self.rec_ov,
+                    self.rec_slide,
+                    self.rec_on,
+                    self.rec_w,
+                    self.rec_mr,
+                    self.rec_rfull,
+                )
             else:
-                rec = K.Records(self._empty3, self._empty3, self._empty1, self._emptyb, self._emptyb, self._emptyw)
+                e3, e1, eb = self._empty3, self._empty1, self._emptyb
+                rec = K.Records(e3, e3, e1, eb, eb, self._emptyw, e3, eb)
             # the tuples are made per call: a rebuild or an overflow replaces the list's arrays
             args = (
                 K.Grains(self.R, self.inv_m, self.sq_inv_m, self.inv_I),
@@ -505,5 +518,9 @@ class Engine:
             self.hist = np.zeros((cap, self.hist_width))
             self.hist[:m] = s["hist"]
         if self.hw.shape[0]:
+            if s["hw"].shape != self.hw.shape:
+                raise ValueError(
+                    "checkpoint: wall history written with another rolling resistance model (effects.rolling.model)"
+                )
             self.hw[:] = s["hw"]
         self.steps = int(self.stats[K.S_STEPS])

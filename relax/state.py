@@ -436,13 +436,19 @@ def to_packing(state: RelaxState) -> Packing:
             "phi_input": float(state.phi_input),
             "n_contacts": int(table["i"].shape[0]),
             "sliding_fraction": float(table["sliding"].mean()) if table["i"].shape[0] else 0.0,
+            **(
+                {"rolling_full_fraction": float(table["rolling_full"].mean()) if table["i"].shape[0] else 0.0}
+                if "rolling_full" in table
+                else {}
+            ),
             "shear_modulus_pa": scene.material.shear_modulus,
             "poisson_ratio": scene.material.poisson_ratio,
             "density_kg_m3": scene.material.density,
             "grain_radius_m": scene.material.radius,
         }
     )
-    contacts = {key: table[key] for key in ("i", "j", "shift", "overlap", "fn", "ft", "sliding")}
+    columns = ("i", "j", "shift", "overlap", "fn", "ft", "sliding", "rolling_torque", "rolling_full")
+    contacts = {key: table[key] for key in columns if key in table}
     pdata = {"rattler": rattler, "force_residual": force_res, "torque_residual": torque_res, "z_mech": z_mech}
     if engine.grav:  # floor and lid contacts, per grain (the contact table holds grain pairs only)
         pdata.update(engine.wall_table())

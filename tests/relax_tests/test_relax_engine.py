@@ -1,6 +1,7 @@
 """The Engine state object: exact continuation from its state, buffer growth, optional effects."""
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 from relax_helpers import engine
 
@@ -43,10 +44,12 @@ def test_neighbour_buffer_grows_on_overflow():
     assert e.nbj.shape[0] >= e.start[-1] > 8
 
 
-def test_gravity_walls_rolling_and_background_damping_settle():
+@pytest.mark.parametrize("model", ["constant", "spring"])
+def test_gravity_walls_rolling_and_background_damping_settle(model):
     """A settling column with every optional effect: grains end at rest on the floor, inside the walls.
 
-    g = 10^4 m/s² (a centrifuge) keeps the fall short in steps; the physics is the same.
+    g = 10^4 m/s² (a centrifuge) keeps the fall short in steps; the physics is the same.  Both
+    rolling models (the spring keeps a rolling angle on the floor contacts too).
     """
     p = random_dilute(150, 0.15, seed=2, aspect_z=3.0, walls=True)
     e = engine(
@@ -57,6 +60,7 @@ def test_gravity_walls_rolling_and_background_damping_settle():
         effects=("gravity", "rolling", "background_damping"),
         effects__gravity__g=1e4,
         effects__rolling__mu_r=0.05,
+        effects__rolling__model=model,
         effects__background_damping__translational=3000.0,
         effects__background_damping__rotational=3000.0,
         effects__hertz__damping="restitution",

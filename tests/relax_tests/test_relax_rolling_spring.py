@@ -15,6 +15,7 @@ import pytest
 from numpy.testing import assert_allclose
 from relax_helpers import ESTAR, assert_resumes_bit_for_bit, engine, hertz_force
 
+import hardpack
 from relax import _kernels_step as K
 from relax import driver
 from relax.scene import Scene
@@ -125,12 +126,10 @@ def test_angle_is_forgotten_when_the_pair_opens():
     assert np.all(e.hist[0] == 0.0)
 
 
-def test_spring_model_needs_friction_and_no_walls():
+def test_spring_model_needs_friction():
     pos, r = [[5.0, 5.0, 5.0], [5.0, 5.0, 6.0]], [0.5, 0.5]
     with pytest.raises(ValueError, match=r"effects.rolling.model = 'spring' needs an \[effects.friction\]"):
         engine(pos, r, BOX, effects=("rolling",), effects__rolling__model="spring")
-    with pytest.raises(ValueError, match="not available with walls"):
-        engine(pos, r, BOX, effects=("rolling", "gravity"), mu=0.5, effects__rolling__model="spring")
 
 
 def _rlp(n=120, mu=1e6, mu_r=1.0, **params):
@@ -195,3 +194,31 @@ def test_two_threads_give_the_serial_bits():
     for a, b in ((one.positions, two.positions), (one.velocities, two.velocities)):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(one.contacts["fn"], two.contacts["fn"])
+
+
+def test_contact_table_carries_the_rolling_torques(tmp_path):
+    """The file's contact table holds each contact's rolling torque: with the tangential forces'
+    lever arms it balances every grain's torque residual, and no torque exceeds its cap."""
+    sc = _rlp(n=200, mu=1.0, mu_r=0.1, **{"effects.pressure.max_inertial_number": 0.1})
+    driver.run(sc, progress=False, max_steps=8000).write(tmp_path / "p.h5")
+    p = hardpack.read(tmp_path / "p.h5")
+    c, ell = p.contacts, p.info["length_scale_m"]
+    i, j, fn, ft, mr = c["i"], c["j"], c["fn"], c["ft"], c["rolling_torque"]
+    rij = (p.positions[j] + c["shift"] * p.box - p.positions[i]) * ell
+    n = rij / np.linalg.norm(rij, axis=1)[:, None]
+    r = p.radii * ell
+    # torque on j: (−R_j n) × F_t(on j) + M_r; on i: (R_i n) × (−F_t) − M_r
+    lever = np.cross(n, ft)
+    tq = np.zeros((p.n, 3))
+    np.add.at(tq, j, -r[j, None] * lever + mr)
+    np.add.at(tq, i, -r[i, None] * lever - mr)
+    cap = MU_R * r[i] * r[j] / (r[i] + r[j]) * np.linalg.norm(fn, axis=1)
+    full = c["rolling_full"]
+    assert 0.1 < full.mean() < 0.9  # both kinds of contact are in the table
+    assert_allclose(tq, p.particle_data["torque_residual"], rtol=0, atol=1e-9 * cap.mean())
+    m = np.linalg.norm(mr, axis=1)
+    assert np.all(m <= cap * (1 + 1e-12))
+    assert_allclose(m[full], cap[full], rtol=1e-12)
+    assert p.info["rolling_full_fraction"] == full.mean()
+    # an absent effect writes nothing
+    assert "rolling_torque" not in _pair(None).evaluate()

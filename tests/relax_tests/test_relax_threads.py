@@ -241,9 +241,8 @@ def test_cross_pairs_of_an_unsorted_packing_give_the_serial_bits(data_small, mu)
                     m, g, nl, law, cross, par.work_arrays(cross.ck.shape[0], e.nbj.shape[0], 2), True
                 )
         else:
-            empty = K.Records(
-                np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, np.bool_), np.zeros(0, np.bool_), e.rec_w
-            )
+            z1, zb = np.zeros(0), np.zeros(0, np.bool_)
+            empty = K.Records(z1, z1, z1, zb, zb, e.rec_w, z1, zb)
             sums = kernel_module("pairs", fric=fric, roll=False, rspr=False, dmode=2, rec=False).pair_forces(
                 m, g, nl, law, empty
             )
