@@ -35,7 +35,11 @@ What it measures
    with 1 and 2 threads alternating in one process (segments of the same engines, the
    median rate of each), LAMMPS (granular and legacy) under ``mpirun -np 1`` and
    ``-np 2``.  Rates are per **wall** second here (threads are about wall time); CPU
-   seconds are in the JSON.  Written to ``benchmarks/results/relax_threads.json``.
+   seconds are in the JSON.  Written to ``benchmarks/results/relax_threads.json`` (``-o`` another
+   file; ``--no-lammps`` relax alone).  Every row also carries the machine's own 2-thread gain
+   in the same minutes (``ceiling``: a compute-bound ``prange`` loop with no memory traffic,
+   timed on 1 and 2 threads in each round), the bound that relax's gain is judged against on a
+   shared or virtual machine.
 
 Results: a table on stdout and ``benchmarks/results/relax.json`` (with the
 machine, its load average -- other jobs share this 2-core machine -- and the
@@ -110,8 +114,48 @@ def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1):
     return e
 
 
+def _ceiling_kernel():
+    """A compute-bound ``prange`` loop (a dependent chain of square roots per element, no memory
+    traffic): what numba's threads give on this machine when nothing in the code limits them."""
+    from numba import njit, prange
+
+    @njit(parallel=True, cache=True)
+    def chain(a, reps):
+        out = np.empty_like(a)
+        for i in prange(a.shape[0]):
+            s = a[i]
+            for _ in range(reps):
+                s = np.sqrt(s * 1.0000001 + 1.0)
+            out[i] = s
+        return out
+
+    return chain
+
+
+def machine_ceiling_segment(threads: int, chain=None) -> float:
+    """Wall seconds of one fixed amount of :func:`_ceiling_kernel` work (≈ 0.2 s on one core) on ``threads``."""
+    import numba
+
+    chain = chain or _ceiling_kernel()
+    a = np.linspace(0.5, 1.5, 100_000)
+    old = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        chain(a, 2)
+        t0 = time.perf_counter()
+        chain(a, 400)
+        return time.perf_counter() - t0
+    finally:
+        numba.set_num_threads(old)
+
+
 def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, threads=(1, 2), reps: int = 3):
-    """Engines with each thread count, stepped in alternating segments; median rates per wall and CPU s."""
+    """Engines with each thread count, stepped in alternating segments; median rates per wall and CPU s.
+
+    Each round also times :func:`machine_ceiling_segment` on 1 and 2 threads, so that every row
+    carries the 2-thread gain the machine itself gave in the same minutes (``ceiling``): on a
+    shared or virtual machine a second core is not always a whole core.
+    """
     from relax import _kernels_step as K
 
     engines = {}
@@ -121,13 +165,23 @@ def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, thread
         engines[th].step(10)
         engines[th].init_s = time.perf_counter() - t0
     seg = {th: [] for th in threads}
+    chain = _ceiling_kernel()
+    ceil = {th: [] for th in threads}
     for _ in range(reps):
         for th, e in engines.items():
             t0, c0 = time.perf_counter(), time.process_time()
             e.step(steps)
             seg[th].append((time.perf_counter() - t0, time.process_time() - c0, os.getloadavg()[0]))
+        for th in threads:
+            ceil[th].append(machine_ceiling_segment(th, chain))
     ref = engines[threads[0]]
-    out = {}
+    out = {
+        "ceiling": {
+            "segments_wall_s": ceil,
+            # the machine's own 2-thread gain: median over the rounds of (1-thread time / 2-thread time)
+            "gain": float(np.median([a / b for a, b in zip(ceil[threads[0]], ceil[threads[-1]])])),
+        }
+    }
     for th, e in engines.items():
         walls = sorted(w for w, _, _ in seg[th])
         cpus = sorted(c for _, c, _ in seg[th])
@@ -362,15 +416,16 @@ def mu_rows(n: int, p: Packing, timings, line) -> list[dict]:
     return rows
 
 
-def threads_table(sizes, reps: int) -> dict:
+def threads_table(sizes, reps: int, lammps: bool = True) -> dict:
     f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
 
     def line(row):
         r, lmp = row["relax"], row["lammps"]
         return (
             f"N={row['N']:6d} mu={row['mu']:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
-            f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}, "
-            f"bits equal {r[2]['bit_identical_to_threads_1']})  LAMMPS granular np1 {f(lmp['granular_np1'])} "
+            f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}; machine ceiling "
+            f"x{r['ceiling']['gain']:.2f}; bits equal {r[2]['bit_identical_to_threads_1']})  "
+            f"LAMMPS granular np1 {f(lmp['granular_np1'])} "
             f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
             f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})"
         )
@@ -383,7 +438,7 @@ def threads_table(sizes, reps: int) -> dict:
         def timings(mu, dt_red, dt_s, p=p, steps=steps):
             r = bench_relax_threads(p, mu, steps, dt_red, reps=reps)
             lmp = {
-                f"{style}_np{k}": bench_lammps_mpi(p, mu, steps, dt_s, style, k)
+                f"{style}_np{k}": {} if not lammps else bench_lammps_mpi(p, mu, steps, dt_s, style, k)
                 for style in ("granular", "legacy")
                 for k in (1, 2)
             }
@@ -454,6 +509,8 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--sizes", default="10000,100000", help="with --threads: the N values")
     ap.add_argument("--reps", type=int, default=3, help="with --threads: alternating segments per thread count")
+    ap.add_argument("--no-lammps", action="store_true", help="with --threads: relax (and the machine ceiling) only")
+    ap.add_argument("-o", "--output", type=Path, default=None, help="with --threads: the JSON file to write")
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--lammps-worker":
         return lammps_worker(argv[1:])
@@ -465,10 +522,10 @@ def main(argv=None) -> int:
             "note": "rates per wall second; relax 1 and 2 threads alternate in one process; LAMMPS under "
             "mpirun -np 1 / 2; the machine is shared (see loadavg per segment)",
         }
-        res.update(threads_table([int(s) for s in args.sizes.split(",")], args.reps))
+        res.update(threads_table([int(s) for s in args.sizes.split(",")], args.reps, lammps=not args.no_lammps))
         res["omp_wait_policy_used"] = os.environ.get("OMP_WAIT_POLICY")  # relax sets PASSIVE if unset
         res["machine_end"] = machine()
-        out = ROOT / "benchmarks" / "results" / "relax_threads.json"
+        out = args.output or ROOT / "benchmarks" / "results" / "relax_threads.json"
         with atomic_path(out) as tmp:
             Path(tmp).write_text(json.dumps(res, indent=1, default=float))
         print(f"wrote {out}")

@@ -203,6 +203,14 @@ def _runs():
         for unload in (1e-2, 1e-4):
             over = {**spring(0.03), "protocol.preload_pressure": pre, "protocol.unload_inertial_number": unload}
             add("spring_preload", f"spring0.03_pre{int(pre)}_u{unload:g}", 1.0, 2000, 1, over)
+    # the cheapest of them (1 MPa, fast unload) on more seeds, at mu = inf, and at N = 1e4
+    pre = {**spring(0.03), "protocol.preload_pressure": 1e6, "protocol.unload_inertial_number": 1e-2}
+    add("spring_preload_confirm", "spring0.03_pre1000000_u0.01", 1.0, 10000, 1, pre)
+    for seed in (2, 3):
+        add("spring_preload_confirm", "spring0.03_pre1000000_u0.01", 1.0, 2000, seed, pre)
+    for seed in (1, 2, 3):
+        add("spring_preload_confirm", "spring0.03_pre1000000_u0.01", MU_INF, 2000, seed, pre)
+    add("spring_preload_confirm", "spring0.03_pre1000000_u0.01", MU_INF, 10000, 1, pre)
     # P -> 0 with the rolling spring: does the packing stay static as it is unloaded?
     add("spring_decomp", "spring0.03_decomp", 1.0, 2000, 1, spring(0.03), decompress=True)
     return R
