@@ -19,6 +19,8 @@ were re-made, 2026-12-17: the five relax cases that read them changed input, the
 digests equal 5efc172's).  Compare kernel changes against the newest.  The rolling columns of
 the contact table (``rolling_torque``, ``rolling_full``, 2026-12-17) are newer than 5c9ffee: compare
 with it using ``--without rolling_torque,rolling_full`` (17 of 17 identical when they were added).
+``bit_identity_ee526fb.json`` is the reference with them (the rolling case's digest is the only
+one that differs from 5c9ffee's); compare kernel changes against it.
 """
 
 from __future__ import annotations
