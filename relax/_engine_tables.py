@@ -64,7 +64,9 @@ def wall_table(engine) -> dict:
     -------
     dict
         As :meth:`relax.engine.Engine.wall_table`: ``wall_contact``, ``wall_overlap``,
-        ``wall_fn``, ``wall_ft``, ``wall_sliding``; column 0 the floor, column 1 the lid.
+        ``wall_fn``, ``wall_ft``, ``wall_sliding``; with rolling resistance also
+        ``wall_rolling_torque`` (N, 2, 3, N·m: the rolling torque on the grain) and
+        ``wall_rolling_full`` (N, 2, bool); column 0 the floor, column 1 the lid.
 
     Raises
     ------
@@ -81,10 +83,16 @@ def wall_table(engine) -> dict:
     fn[:, 1, 2] = -r[:, 1, 2]
     ft = np.zeros((engine.n, 2, 3))
     ft[:, :, :2] = r[:, :, 3:5]
-    return {
+    table = {
         "wall_contact": r[:, :, 0] > 0,
         "wall_overlap": r[:, :, 1].copy(),
         "wall_fn": fn * engine.force_n,
         "wall_ft": ft * engine.force_n,
         "wall_sliding": r[:, :, 5] > 0,
     }
+    if engine.roll:
+        mr = np.zeros((engine.n, 2, 3))
+        mr[:, :, :2] = r[:, :, 6:8]
+        table["wall_rolling_torque"] = mr * engine.energy_j
+        table["wall_rolling_full"] = r[:, :, 8] > 0
+    return table

@@ -112,7 +112,8 @@ class Records(NamedTuple):
     ov: np.ndarray  #: (M,) overlap δ (ℓ)
     slide: np.ndarray  #: (M,) bool, |F_t| at the Coulomb cap
     on: np.ndarray  #: (M,) bool, entry in contact
-    wall: np.ndarray  #: (N, 2, 6) floor and lid: (in contact, δ, F_n, F_t,x, F_t,y, sliding), or (0, 2, 6)
+    wall: np.ndarray  #: (N, 2, 6) floor and lid: (in contact, δ, F_n, F_t,x, F_t,y, sliding), or (0, 2, 6);
+    #: with rolling (N, 2, 9): then the rolling torque on the grain (x, y, Gℓ³) and its cap flag
     mr: np.ndarray  #: (M, 3) rolling torque on j from i (Gℓ³; on i: minus it), or (0, 3) without rolling
     rfull: np.ndarray  #: (M,) bool, |M_r| = μ_r R* F_n (rolling fully mobilised), or (0,) without rolling
 

@@ -235,7 +235,7 @@ class Engine:
                 self.rec_ov = np.zeros(cap)
                 self.rec_slide = np.zeros(cap, np.bool_)
                 self.rec_on = np.zeros(cap, np.bool_)
-                self.rec_w = np.zeros((self.n, 2, 6)) if self.grav else self._emptyw
+                self.rec_w = np.zeros((self.n, 2, 9 if self.roll else 6)) if self.grav else self._emptyw
                 self.rec_mr = np.zeros((cap, 3)) if self.roll else self._empty3
                 self.rec_rfull = np.zeros(cap, np.bool_) if self.roll else self._emptyb
                 rec = K.Records(
@@ -433,7 +433,9 @@ class Engine:
         dict
             ``wall_contact`` (N, 2) bool, ``wall_overlap`` (N, 2, length unit),
             ``wall_fn`` and ``wall_ft`` (N, 2, 3, N: normal and tangential force on
-            the grain from the wall), ``wall_sliding`` (N, 2) bool (|F_t| = μ F_n).
+            the grain from the wall), ``wall_sliding`` (N, 2) bool (|F_t| = μ F_n); with
+            rolling resistance ``wall_rolling_torque`` (N, 2, 3, N·m, on the grain) and
+            ``wall_rolling_full`` (N, 2) bool (|M_r| = μ_r R F_n).
 
         Raises
         ------

@@ -87,3 +87,9 @@ def test_gravity_walls_rolling_and_background_damping_settle(model):
     ft = np.linalg.norm(tab["wall_ft"][:, 0], axis=1) / e.force_n
     assert np.all(ft <= 0.5 * fn * (1 + 1e-9))
     assert np.any(ft > 0)
+    # and the floor's rolling torques stay within μ_r R F_n, at the cap where flagged
+    mr = np.linalg.norm(tab["wall_rolling_torque"][:, 0], axis=1) / e.energy_j
+    cap = 0.05 * e.R * fn
+    assert np.all(mr <= cap * (1 + 1e-12)) and np.any(mr > 0)
+    full = tab["wall_rolling_full"][:, 0]
+    assert_allclose(mr[full], cap[full], rtol=1e-12)

@@ -143,6 +143,12 @@ def test_rolling_spring_at_the_floor_is_k_r_times_the_angle_and_holds_at_rest():
     tf, _ = torque(None, [0.0, 1.0, 0.0], steps=2)
     assert_allclose(ts - tf, [0.0, -cap, 0.0], rtol=1e-9)
     assert_allclose(es.hw[0, 0, 2:], [0.0, cap / kr], rtol=1e-9)
+    # as written: the floor's rolling torque on the grain, at the cap (a recorded step that turns it on)
+    es.prm[K.P_PENDING] = dt
+    es.step(0, record=True)
+    tab = es.wall_table()
+    assert_allclose(tab["wall_rolling_torque"][0, 0] / es.energy_j, [0.0, -cap, 0.0], rtol=1e-9)
+    assert tab["wall_rolling_full"][0].tolist() == [True, False]
     # the lid is not touched: its angle stays zero
     assert np.all(es.hw[0, 1] == 0.0)
 
