@@ -20,7 +20,10 @@ digests equal 5efc172's).  Compare kernel changes against the newest.  The rolli
 the contact table (``rolling_torque``, ``rolling_full``, 2026-12-17) are newer than 5c9ffee: compare
 with it using ``--without rolling_torque,rolling_full`` (17 of 17 identical when they were added).
 ``bit_identity_ee526fb.json`` is the reference with them (the rolling case's digest is the only
-one that differs from 5c9ffee's); compare kernel changes against it.
+one that differs from 5c9ffee's).  Two cases with gravity walls and rolling resistance came after it
+(``relax_settle_rolling*``; the constant-torque one gives the bits of ebdc013, before the wall
+spring and the wall columns); with them the newest reference is ``bit_identity_REF.json``:
+compare kernel changes against it.
 """
 
 from __future__ import annotations
@@ -92,6 +95,9 @@ def cases(tmp: Path):
     bg = _scene_with(
         "rcp-line", '[effects.background_damping]\ntranslational = "1e3 1/s"\nrotational = "1e3 1/s"\n', tmp
     )
+    # gravity walls with rolling resistance: the wall's constant torque and its rolling spring (2026-12-17)
+    settle_roll = _scene_with("settle", "[effects.rolling]\nmu_r = 0.05\n", tmp)
+    settle_spring = _scene_with("settle", '[effects.rolling]\nmu_r = 0.05\nmodel = "spring"\n', tmp)
     n300 = DATA / "ls_n300_s1.h5"
     tsuji = tmp / "rcp-tsuji.toml"
     tsuji.write_text((SCENES / "rcp-line.toml").read_text().replace('damping = "restitution"', 'damping = "tsuji"', 1))
@@ -107,6 +113,8 @@ def cases(tmp: Path):
         "relax_rcp_rolling_n300": rx(rolling, n300, mu=0.5, max_steps=4000),
         "relax_rcp_background_n300": rx(bg, n300, mu=0.5, max_steps=4000),
         "relax_settle_mu0.5": rx(SCENES / "settle.toml", mu=0.5, max_steps=6000),
+        "relax_settle_rolling_mu0.5": rx(settle_roll, mu=0.5, max_steps=150_000),
+        "relax_settle_rolling_spring_mu0.5": rx(settle_spring, mu=0.5, max_steps=150_000),
         "relax_rlp_mu1_random_n300": rx(SCENES / "rlp-line.toml", None, mu=1.0, max_steps=6000),
         "relax_rcp_mu0.3_n2000_threads1": rx(
             SCENES / "rcp-line.toml", DATA / "ls_n2000_s2.h5", mu=0.3, max_steps=2000, threads=1

@@ -92,7 +92,7 @@ def wall_table(engine) -> dict:
     }
     if engine.roll:
         mr = np.zeros((engine.n, 2, 3))
-        mr[:, :, :2] = r[:, :, 6:8]
+        mr[:, :, :2] = -r[:, :, 6:7] * r[:, :, 7:9]
         table["wall_rolling_torque"] = mr * engine.energy_j
-        table["wall_rolling_full"] = r[:, :, 8] > 0
+        table["wall_rolling_full"] = r[:, :, 9] > 0
     return table

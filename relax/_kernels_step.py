@@ -113,7 +113,7 @@ class Records(NamedTuple):
     slide: np.ndarray  #: (M,) bool, |F_t| at the Coulomb cap
     on: np.ndarray  #: (M,) bool, entry in contact
     wall: np.ndarray  #: (N, 2, 6) floor and lid: (in contact, δ, F_n, F_t,x, F_t,y, sliding), or (0, 2, 6);
-    #: with rolling (N, 2, 9): then the rolling torque on the grain (x, y, Gℓ³) and its cap flag
+    #: with rolling (N, 2, 10): then s, a_x, a_y (the rolling torque on the grain is −s (a_x, a_y), Gℓ³), cap flag
     mr: np.ndarray  #: (M, 3) rolling torque on j from i (Gℓ³; on i: minus it), or (0, 3) without rolling
     rfull: np.ndarray  #: (M,) bool, |M_r| = μ_r R* F_n (rolling fully mobilised), or (0,) without rolling
 

@@ -399,8 +399,8 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
     on the wall contact (history ``m.hw[i, side, :2]`` in the xy plane); with rolling
     resistance a torque against the grain's spin in the xy plane (RSPR: the rolling spring,
     its angle in ``m.hw[i, side, 2:]``).  Adds to the pair
-    loop's ``f``, ``tq`` and ``stiff``; with ``rec`` writes ``rec_w`` (ROLL: columns 6–8, the
-    rolling torque on the grain (x, y) and the flag |M_r| = μ_r R F_n).  Returns the
+    loop's ``f``, ``tq`` and ``stiff``; with ``rec`` writes ``rec_w`` (ROLL: columns 6–9, s, a_x,
+    a_y with the rolling torque on the grain −s (a_x, a_y), and the flag |M_r| = μ_r R F_n).  Returns the
     number of wall contacts.
     """
     x, v, w, f, tq, stiff, hw, box = m
@@ -490,9 +490,10 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                     tq[i, 0] -= m0
                     tq[i, 1] -= m1
                     if rec:
-                        rec_w[i, side, 6] = -m0
-                        rec_w[i, side, 7] = -m1
-                        rec_w[i, side, 8] = 1.0 if mm2 > mcap * mcap else 0.0
+                        rec_w[i, side, 6] = 1.0
+                        rec_w[i, side, 7] = m0
+                        rec_w[i, side, 8] = m1
+                        rec_w[i, side, 9] = 1.0 if mm2 > mcap * mcap else 0.0
                 else:
                     qm = math.sqrt(q0 * q0 + q1 * q1)
                     full = qm >= weps
@@ -502,9 +503,12 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                     tq[i, 0] -= mr * q0
                     tq[i, 1] -= mr * q1
                     if rec:
-                        rec_w[i, side, 6] = -(mr * q0)
-                        rec_w[i, side, 7] = -(mr * q1)
-                        rec_w[i, side, 8] = 1.0 if full else 0.0
+                        # the factors, not the products: a second use of mr * q would keep the
+                        # compiler from fusing it into the torque update (and change the bits)
+                        rec_w[i, side, 6] = mr
+                        rec_w[i, side, 7] = q0
+                        rec_w[i, side, 8] = q1
+                        rec_w[i, side, 9] = 1.0 if full else 0.0
             stiff[i] += 2.0 * kk * inv_m[i]
             nwall += 1
             if rec:

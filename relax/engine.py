@@ -235,7 +235,7 @@ class Engine:
                 self.rec_ov = np.zeros(cap)
                 self.rec_slide = np.zeros(cap, np.bool_)
                 self.rec_on = np.zeros(cap, np.bool_)
-                self.rec_w = np.zeros((self.n, 2, 9 if self.roll else 6)) if self.grav else self._emptyw
+                self.rec_w = np.zeros((self.n, 2, 10 if self.roll else 6)) if self.grav else self._emptyw
                 self.rec_mr = np.zeros((cap, 3)) if self.roll else self._empty3
                 self.rec_rfull = np.zeros(cap, np.bool_) if self.roll else self._emptyb
                 rec = K.Records(
