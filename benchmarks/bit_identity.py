@@ -22,7 +22,7 @@ with it using ``--without rolling_torque,rolling_full`` (17 of 17 identical when
 ``bit_identity_ee526fb.json`` is the reference with them (the rolling case's digest is the only
 one that differs from 5c9ffee's).  Two cases with gravity walls and rolling resistance came after it
 (``relax_settle_rolling*``; the constant-torque one gives the bits of ebdc013, before the wall
-spring and the wall columns); with them the newest reference is ``bit_identity_REF.json``:
+spring and the wall columns); with them the newest reference is ``bit_identity_f718090.json``:
 compare kernel changes against it.
 """
 
