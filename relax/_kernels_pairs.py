@@ -129,6 +129,21 @@ def coulomb_cap(ft0, ft1, ft2, h0, h1, h2, vt0, vt1, vt2, etat, kt, cap_t):
     return False, ft0, ft1, ft2, h0, h1, h2
 
 
+@njit(inline="always", **JIT_FAST)
+def rolling_spring_cap(m0, m1, m2, r0, r1, r2, mcap):
+    """Plastic limit of the rolling spring: if |M_r| > μ_r R* F_n (``mcap``), cut the torque
+    (m0, m1, m2) = k_r θ_r and the rolling angle (r0, r1, r2) back to the cap together.
+
+    Returns ``(full, m0, m1, m2, r0, r1, r2)``; a wall contact passes its two in-plane
+    components and zeros for the third, as for :func:`coulomb_cap`.
+    """
+    mm2 = m0 * m0 + m1 * m1 + m2 * m2
+    if mm2 > mcap * mcap:
+        c = mcap / math.sqrt(mm2)
+        return True, m0 * c, m1 * c, m2 * c, r0 * c, r1 * c, r2 * c
+    return False, m0, m1, m2, r0, r1, r2
+
+
 def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool, rspr: bool = False):
     """Build (or fetch) the pair-force loop for one effect set.
 

@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
 from hardpack._numba import JIT_FAST  # noqa: E402
-from relax._kernels_pairs import ONE, THREE, TWO, coulomb_cap  # noqa: E402
+from relax._kernels_pairs import ONE, THREE, TWO, coulomb_cap, rolling_spring_cap  # noqa: E402
 
 ROT = FRIC or ROLL
 #: RSPR: rolling stiffness k_r = RSTIFF μ_r² R*² k_n (Ai, Chen, Rotter & Ooi, Powder Technol. 206,
@@ -235,17 +235,8 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
             m0 = krs * r0
             m1 = krs * r1
             m2 = krs * r2_
-            mcap = mur * rstar * fn
-            mm2 = m0 * m0 + m1 * m1 + m2 * m2
-            if mm2 > mcap * mcap:  # fully mobilised: torque at the cap, the angle cut back with it
-                rfull = True
-                c = mcap / math.sqrt(mm2)
-                m0 *= c
-                m1 *= c
-                m2 *= c
-                r0 *= c
-                r1 *= c
-                r2_ *= c
+            # fully mobilised: the torque at the cap, the angle cut back with it
+            rfull, m0, m1, m2, r0, r1, r2_ = rolling_spring_cap(m0, m1, m2, r0, r1, r2_, mur * rstar * fn)
             hist[kr3] = r0
             hist[kr3 + ONE] = r1
             hist[kr3 + TWO] = r2_
@@ -475,16 +466,7 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                     r1 = hw[i, side, 3] + q1 * hdt
                     krs = RSTIFF * mur * mur * Ri * Ri * kn
                     kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R_i²)
-                    m0 = krs * r0
-                    m1 = krs * r1
-                    mcap = mur * Ri * fn
-                    mm2 = m0 * m0 + m1 * m1
-                    if mm2 > mcap * mcap:  # fully mobilised: the torque at the cap, the angle cut back with it
-                        c = mcap / math.sqrt(mm2)
-                        m0 *= c
-                        m1 *= c
-                        r0 *= c
-                        r1 *= c
+                    full, m0, m1, _, r0, r1, _ = rolling_spring_cap(krs * r0, krs * r1, 0.0, r0, r1, 0.0, mur * Ri * fn)
                     hw[i, side, 2] = r0
                     hw[i, side, 3] = r1
                     tq[i, 0] -= m0
@@ -493,7 +475,7 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                         rec_w[i, side, 6] = 1.0
                         rec_w[i, side, 7] = m0
                         rec_w[i, side, 8] = m1
-                        rec_w[i, side, 9] = 1.0 if mm2 > mcap * mcap else 0.0
+                        rec_w[i, side, 9] = 1.0 if full else 0.0
                 else:
                     qm = math.sqrt(q0 * q0 + q1 * q1)
                     full = qm >= weps
