@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from relax import _kernels_step as K
 from relax.engine import Engine
 from relax.material import Material
 
@@ -89,3 +90,18 @@ def assert_resumes_bit_for_bit(scene, tmp_path, steps=3_000, split=1_400):
     np.testing.assert_array_equal(resumed.velocities, whole.velocities)
     np.testing.assert_array_equal(resumed.contacts["ft"], whole.contacts["ft"])
     return ck
+
+
+def turn(e, spin, dt, steps=1, then_rest=False):
+    """Evaluate ``e``'s forces ``steps`` times with grain 0 spinning at ``spin`` and a tangential
+    increment of ``dt`` each (``step(0)``: no integration, so every other spin stays as it is),
+    then, with ``then_rest``, once more with all spins stopped.  Returns ``e``."""
+    for _ in range(steps):
+        e.w[0] = spin
+        e.prm[K.P_PENDING] = dt
+        e.step(0)
+    if then_rest:
+        e.w[:] = 0.0
+        e.prm[K.P_PENDING] = dt
+        e.step(0)
+    return e

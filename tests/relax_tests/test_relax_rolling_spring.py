@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from relax_helpers import ESTAR, assert_resumes_bit_for_bit, engine, hertz_force
+from relax_helpers import ESTAR, assert_resumes_bit_for_bit, engine, hertz_force, turn
 
 import hardpack
 from relax import _kernels_step as K
@@ -47,15 +47,7 @@ def _rolling_torque(spin, steps=1, then_rest=False):
     for model in ("spring", None):
         e = _pair(model)
         delta = 1.0 - (e.x[1, 2] - e.x[0, 2])
-        for _ in range(steps):
-            e.w[0] = spin
-            e.w[1] = 0.0
-            e.prm[K.P_PENDING] = DT
-            e.step(0)
-        if then_rest:
-            e.w[:] = 0.0
-            e.prm[K.P_PENDING] = DT
-            e.step(0)
+        turn(e, spin, DT, steps, then_rest)  # grain 1 stays at rest: step(0) does not integrate
         out.append((e.tq.copy(), e))
     (tq_s, es), (tq_f, _) = out
     return tq_s - tq_f, es, delta

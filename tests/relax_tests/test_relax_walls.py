@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from relax_helpers import ESTAR, engine
+from relax_helpers import ESTAR, engine, turn
 
 from relax import _kernels_step as K
 
@@ -114,14 +114,7 @@ def test_rolling_spring_at_the_floor_is_k_r_times_the_angle_and_holds_at_rest():
     def torque(model, spin, then_rest=False, steps=1):
         e, g, _ = ball_on_floor(0.5, 0.0, mu_r=None if model is None else mu_r, model=model or "constant")
         e.v[:] = 0.0
-        for _ in range(steps):
-            e.w[0] = spin
-            e.prm[K.P_PENDING] = dt
-            e.step(0)
-        if then_rest:
-            e.w[:] = 0.0
-            e.prm[K.P_PENDING] = dt
-            e.step(0)
+        turn(e, spin, dt, steps, then_rest)
         return e.tq[0].copy(), e
 
     _, e = torque(None, [0.0, 0.0, 0.0])
