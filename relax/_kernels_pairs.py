@@ -47,6 +47,7 @@ class CrossPairs(NamedTuple):
     crow: np.ndarray  #: (C,) int64, row grain i of each cross slot
     inc_start: np.ndarray  #: (N+1,) int64, CSR of the cross slots into each grain j ...
     inc_c: np.ndarray  #: (C,) int64, ... the slots, increasing
+    csplit: np.ndarray  #: (nblk+1,) int64, cross_pass's share b: slots csplit[b]:csplit[b+1] (≈ C/nblk, whole rows)
 
 
 class PairScratch(NamedTuple):
@@ -107,7 +108,39 @@ def cross_structure(start, nbj, nblk):
         j = nbj[ck[c]]
         inc_c[fill[j]] = c
         fill[j] += 1
-    return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c)
+    return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c, even_rows(crow, nblk))
+
+
+@njit(**JIT)
+def even_rows(crow, nparts):
+    """Split the cross slots into ``nparts`` runs of about equal length that end at row boundaries.
+
+    With a half list all cross pairs are rows of earlier blocks than their j (with 2 blocks: all
+    in block 0), so splitting ``cross_pass`` by block left the last thread idle; evaluated in any
+    split the pairs give the same bits (each is evaluated once, from its own inputs, a whole row
+    at a time as in the serial loop).
+
+    Parameters
+    ----------
+    crow : (C,) int64
+        Row grain of each cross slot (non-decreasing).
+    nparts : int
+
+    Returns
+    -------
+    (nparts+1,) int64
+        Slot boundaries, from 0 to C, non-decreasing; a boundary inside a row moves to the row's end.
+    """
+    nc = crow.shape[0]
+    out = np.empty(nparts + 1, np.int64)
+    out[0] = 0
+    for b in range(1, nparts):
+        c = max(out[b - 1], (b * nc) // nparts)
+        while c > 0 and c < nc and crow[c] == crow[c - 1]:
+            c += 1
+        out[b] = c
+    out[nparts] = nc
+    return out
 
 
 @njit(inline="always", **JIT_FAST)

@@ -12,9 +12,10 @@ contiguous index blocks, one per thread; rows of a half list hold j > i):
   order performs exactly these operations for every pair whose two grains lie in
   the block;
 - a pair whose j lies in a later block (a *cross* pair; j > i, so never an earlier
-  block) is evaluated first, in ``cross_pass`` (in parallel, one thread per block of
-  its row), and its results are stored.  Since every row of an earlier block comes
-  before every row of j's block, the cross pairs into j are the first terms of
+  block) is evaluated first, in ``cross_pass`` (in parallel over equal shares of
+  whole rows: with 2 blocks every cross pair is a row of block 0), and its results
+  are stored.  Since every row of an earlier block comes before every row of j's
+  block, the cross pairs into j are the first terms of
   f[j]'s serial sum: ``block_pass`` starts each grain of its block from the sum of
   its incoming cross pairs (in increasing list index, from the CSR built by
   ``cross_structure``), then runs the block's rows in order, reading the stored
@@ -83,7 +84,7 @@ def cross_pass(
     mur,
     weps,
     hdt,
-    cstart,
+    csplit,
     ck,
     crow,
     con,
@@ -93,7 +94,8 @@ def cross_pass(
     cs,
     bov,
 ):
-    """Evaluate the cross pairs of every block (in parallel over blocks) into the scratch slots.
+    """Evaluate the cross pairs into the scratch slots, in parallel over the shares ``csplit``
+    (:func:`relax._kernels_pairs.even_rows`: equal numbers of slots, whole rows each).
 
     Flat arguments on purpose (the one kernel here without the named tuples): given its arrays
     through ``Motion``/``Grains``/``NeighbourList`` tuples, the same inlined :func:`pair_law`
@@ -104,11 +106,11 @@ def cross_pass(
     bits with the tuples.
     """
     law = (estar, g8, mu, cdamp, xt, mur, weps, hdt)
-    nblk = cstart.shape[0] - 1
+    nblk = csplit.shape[0] - 1
     for b in prange(nblk):
         maxov = 0.0
-        c0 = cstart[b]
-        cend = cstart[b + 1]
+        c0 = csplit[b]
+        cend = csplit[b + 1]
         while c0 < cend:
             # one row's cross pairs, as an inner loop with the row's values hoisted out of it, as in
             # the serial loop: the compiler then fuses the same multiply-adds (R_i ω_i stays a product)
@@ -289,7 +291,7 @@ def block_pass(m, g, nl, law, cross, work, want_sums):
     x, v, w, f, tq, stiff, _, box = m
     R, inv_m, sq_inv_m, _ = g
     start, nbj, nbs, hist, _, _, _ = nl
-    blk, cstart, _, _, inc_start, inc_c = cross
+    blk, cstart, _, _, inc_start, inc_c, _ = cross
     con, cf, ct, cm, cs, pfn, pr, bres, bint, _ = work
     nblk = blk.shape[0] - 1
     for b in prange(nblk):
@@ -445,7 +447,7 @@ def pair_forces(m, g, nl, law, cross, work, want_sums):
         mur,
         weps,
         hdt,
-        cross.cstart,
+        cross.csplit,
         cross.ck,
         cross.crow,
         con,
