@@ -65,23 +65,27 @@ def resolve_threads(threads, n: int) -> int:
     return max(1, min(want, numba_pool(), max(1, int(n))))
 
 
-#: OpenMP's wait policy for numba's pool unless the environment sets one: idle threads sleep
-#: instead of spinning.  Measured on the shared 2-core machine (docs/relax.md, "Threads"):
-#: with libgomp's default spinning, 2 threads under load 2.6–2.8 ran at 0.10–0.52 of one
-#: thread (a spinning thread holds the core its partner needs at each of the 3 barriers per
-#: step); passive waiting gave the same speed at load 1 and no collapse.
-OMP_WAIT_POLICY = "PASSIVE"
+#: libgomp's spin count for numba's pool unless the environment sets ``OMP_WAIT_POLICY`` or
+#: ``GOMP_SPINCOUNT``: a thread waiting at a barrier spins this many times (≈ 12 ns each here, so
+#: ≈ 0.13 ms), then sleeps.  Measured on the 2-core machine (docs/relax.md, "Threads"): a
+#: sleeping thread costs ≈ 90 µs to wake per parallel region (3 regions a step), which at
+#: N = 10⁴ (≈ 1.4 ms a step) cut 2 threads to 1.02–1.21× of one under ``PASSIVE`` against
+#: 1.47–1.59× with this spin; libgomp's default spin (≈ 4 ms) starved a partner thread whenever
+#: another job held a core.  On a loaded machine 2 threads lose against 1 under any policy, and
+#: ``threads=None`` then runs one (:class:`ThreadTuner`).
+GOMP_SPINCOUNT = "10000"
 
 
 @contextmanager
 def numba_threads(threads: int):
     """Run numba's parallel kernels on ``threads`` threads inside the block (this thread only), then restore.
 
-    Before numba's pool starts (the first call), ``OMP_WAIT_POLICY`` is set to
-    :data:`OMP_WAIT_POLICY` unless the environment already has it (libgomp reads it
-    when numba loads it).
+    Before numba's pool starts (the first call), ``GOMP_SPINCOUNT`` is set to
+    :data:`GOMP_SPINCOUNT` unless the environment has ``OMP_WAIT_POLICY`` or
+    ``GOMP_SPINCOUNT`` (libgomp reads them when numba loads it).
     """
-    os.environ.setdefault("OMP_WAIT_POLICY", OMP_WAIT_POLICY)
+    if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
+        os.environ["GOMP_SPINCOUNT"] = GOMP_SPINCOUNT
     import numba
 
     old = numba.get_num_threads()
@@ -90,3 +94,79 @@ def numba_threads(threads: int):
         yield
     finally:
         numba.set_num_threads(old)
+
+
+class ThreadTuner:
+    """Chooses, chunk by chunk, between one thread and ``threads`` from the measured speed.
+
+    ``threads=None`` runs with a tuner: a second core is not always free (a shared machine,
+    another job, a sweep beside the run), and two threads whose partner is held lose against
+    one (0.6–0.9× at N = 10⁴ with another job on one of 2 cores, docs/relax.md, "Threads").
+    The thread count never changes the results (the kernels give the same bits), so wall
+    time may choose it: the tuner times every call, keeps a running mean of the seconds per
+    step on each count, runs the faster one and re-tries the other every
+    :attr:`probe_every`-th call, so a machine that frees up (or fills) is followed.
+
+    The first call on each count is not timed (it may compile or load the kernel), nor is
+    a call of fewer than :attr:`min_steps` steps.
+
+    Parameters
+    ----------
+    threads : int
+        The most threads (≥ 2).
+    probe_every : int
+        Every this many calls, the other count runs once.
+    margin : float
+        Switch only when the other count's mean is below ``margin`` × this one's (hysteresis
+        against the machine's ±15 % noise).
+
+    Examples
+    --------
+    Calls of 100 steps: the first on each count is not timed; one thread is then faster.
+
+    >>> t = ThreadTuner(2)
+    >>> for seconds in (9.0, 1.0, 1.0, 0.6):
+    ...     n = t.choose()
+    ...     t.report(n, seconds, 100)
+    >>> t.current, t.steps
+    (1, {1: 200, 2: 200})
+    """
+
+    min_steps = 20
+
+    def __init__(self, threads: int, probe_every: int = 16, margin: float = 0.9):
+        if threads < 2:
+            raise ValueError(f"ThreadTuner: threads must be >= 2, got {threads}")
+        self.threads = int(threads)
+        self.probe_every = int(probe_every)
+        self.margin = float(margin)
+        self.current = self.threads
+        self.mean: dict[int, float] = {}
+        self.calls = 0
+        self.steps = {1: 0, self.threads: 0}
+        self._seen: set[int] = set()
+
+    def other(self) -> int:
+        return 1 if self.current != 1 else self.threads
+
+    def choose(self) -> int:
+        """Threads for the next call: the current count, or the other one to (re-)time it."""
+        self.calls += 1
+        if self.current in self.mean and (self.other() not in self.mean or self.calls % self.probe_every == 0):
+            return self.other()
+        return self.current
+
+    def report(self, threads: int, seconds: float, steps: int) -> None:
+        """Record a call of ``steps`` steps on ``threads`` that took ``seconds`` of wall time."""
+        self.steps[threads] += int(steps)
+        if threads not in self._seen:
+            self._seen.add(threads)
+            return
+        if steps < self.min_steps:
+            return
+        t = seconds / steps
+        old = self.mean.get(threads)
+        self.mean[threads] = t if old is None else 0.5 * (old + t)
+        o = self.other()
+        if o in self.mean and self.current in self.mean and self.mean[o] < self.margin * self.mean[self.current]:
+            self.current = o

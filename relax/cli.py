@@ -78,7 +78,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=_threads_arg,
         default=None,
         help="threads of the step kernel (default: all cores of this process's affinity from "
-        "4000 grains on, else 1); the results are the same bits for any number",
+        "4000 grains on, or 1 while that measures faster; else 1); the results are the same bits "
+        "for any number",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 

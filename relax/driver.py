@@ -304,8 +304,11 @@ def run(
     threads : int, optional
         Threads of the step kernel; default all cores of the process's affinity for
         N ≥ :data:`relax._threads.AUTO_MIN_GRAINS` grains, else 1; capped at numba's pool
-        (``NUMBA_NUM_THREADS``).  The results are the same bits for any number, so it is
-        not part of the checkpoint's fingerprint: a run may resume with another number.
+        (``NUMBA_NUM_THREADS``).  The default also lets wall time choose, chunk by chunk,
+        between those cores and one thread (:class:`relax._threads.ThreadTuner`: on a
+        loaded machine two threads lose against one); a number given runs on that many.
+        The results are the same bits for any number, so it is not part of the
+        checkpoint's fingerprint: a run may resume with another number.
     trace : list, optional
         If given, one dict per chunk boundary is appended: ``steps``, ``wall_s`` (seconds in
         this process), ``phi``, ``P_pa``, ``contacts_per_grain`` (2 N_c / N, rattlers included),

@@ -20,6 +20,7 @@ hw      : (N, 2, 2), (N, 2, 4) or (0, 2, 2)  the same for the floor and lid cont
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -64,6 +65,9 @@ class Engine:
         Threads of the step kernel (≥ 1, within numba's pool; see :mod:`relax._threads`).
         1 runs the serial kernel; more run the multi-threaded one, whose results are the
         serial kernel's bit for bit, so the number is not part of the state.
+    adapt_threads : bool
+        With ``threads`` ≥ 2: choose one thread or ``threads`` call by call from the measured
+        wall time per step (:class:`relax._threads.ThreadTuner`; same bits either way).
     """
 
     def __init__(
@@ -78,6 +82,7 @@ class Engine:
         mu: float,
         sort: bool = False,
         threads: int = 1,
+        adapt_threads: bool = False,
     ):
         self.effects = frozenset(effects)
         n = positions.shape[0]
@@ -147,8 +152,10 @@ class Engine:
             self.grav,
             "fire" in self.effects,
         )
-        self.set_threads(threads)
+        self.set_threads(threads, adapt=adapt_threads)
         self.steps = 0
+        #: steps this engine ran on more than one thread
+        self.steps_multithreaded = 0
         self.rebuild()
         self._empty3 = np.zeros((0, 3))
         self._empty1 = np.zeros(0)
@@ -157,17 +164,23 @@ class Engine:
         self.rec_w = self._emptyw
         self.step(0)
 
-    def set_threads(self, threads: int) -> None:
-        """Run the following steps on ``threads`` threads (1: the serial kernel); the results do not change."""
+    def set_threads(self, threads: int, adapt: bool = False) -> None:
+        """Run the following steps on ``threads`` threads (1: the serial kernel); the results do not change.
+
+        With ``adapt`` (and ``threads`` ≥ 2) each call of :meth:`step` runs on one thread or
+        ``threads``, whichever the :class:`relax._threads.ThreadTuner` measured faster.
+        """
         if isinstance(threads, bool) or int(threads) != threads or threads < 1:
             raise ValueError(f"threads: expected an integer >= 1, got {threads!r}")
-        from ._threads import numba_pool
+        from ._threads import ThreadTuner, numba_pool
 
         threads = min(int(threads), numba_pool())
         self.threads = threads
         #: blocks of the multi-threaded pair loop (one per thread; any number gives the same bits)
         self.blocks = threads
         self.kernel = K.make_chunk(*self._kernel_args, par=threads > 1)
+        #: with ``adapt``: the tuner choosing the threads of each call (else None)
+        self.tuner = ThreadTuner(threads) if adapt and threads > 1 else None
 
     # --------------------------------------------------------------- lists
     def rebuild(self) -> None:
@@ -226,6 +239,9 @@ class Engine:
         """
         done0 = self.stats[K.S_STEPS]
         target = done0 + nsteps
+        threads = self.tuner.choose() if self.tuner is not None else self.threads
+        kernel = self.kernel if threads == self.threads else K.make_chunk(*self._kernel_args, par=threads > 1)
+        t0 = time.perf_counter()
         while True:
             remaining = int(target - self.stats[K.S_STEPS])
             if record:
@@ -262,14 +278,20 @@ class Engine:
                 remaining,
                 record,
             )
-            if self.threads > 1:
+            if threads > 1:
                 from ._threads import numba_threads
 
-                with numba_threads(self.threads):
-                    code = self.kernel(*args, self.blocks)
+                with numba_threads(threads):
+                    code = kernel(*args, self.blocks)
             else:
-                code = self.kernel(*args)
+                code = kernel(*args)
             if code == K.OK:
+                done = int(self.stats[K.S_STEPS] - done0)
+                if threads > 1:
+                    self.steps_multithreaded += done
+                if self.tuner is not None:
+                    # wall time chooses the threads of later calls, never what they compute (same bits)
+                    self.tuner.report(threads, time.perf_counter() - t0, done)
                 break
             if code == K.OVERFLOW:
                 self._grow(int(self.stats[K.S_NEED] * 1.3) + 16)

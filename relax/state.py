@@ -253,6 +253,8 @@ def init(
         Friction coefficient μ ≥ 0, overriding the scene (μ = 0: frictionless kernel).
     threads : int, optional
         Threads of the step kernel (see :func:`relax.driver.run`); any number gives the same bits.
+        None: up to all cores, one thread or all chosen chunk by chunk by measured speed
+        (:class:`relax._threads.ThreadTuner`).
     source : str, optional
         The packing's name in messages (default: the path given, the scene's input file, or
         "random start").
@@ -292,6 +294,7 @@ def init(
         scene.mu,
         sort=True,
         threads=resolve_threads(threads, packing.n),
+        adapt_threads=threads is None,
     )
     shake = float(params.get("protocol.shake", 0.0))
     if shake > 0 and engine.servo:
@@ -427,6 +430,8 @@ def to_packing(state: RelaxState) -> Packing:
             "steps": int(engine.steps),
             "wall_time_s": float(state.wall_time_s),
             "threads": int(engine.threads),
+            # the steps this process ran on more than one thread (threads=None: as the tuner chose)
+            "steps_multithreaded": int(engine.steps_multithreaded),
             "ke_per_grain": float(ke * engine.energy_j),
             "max_unbalanced_force_ratio": float(fr),
             "length_scale_m": float(length_scale),

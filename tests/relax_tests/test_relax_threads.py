@@ -64,14 +64,37 @@ def test_block_count_does_not_change_the_bits(data_small, monkeypatch):
     one = relax.run(scene, packing.copy(), mu=0.5, progress=False, max_steps=600, threads=1)
     original = Engine.set_threads
 
-    def seven_blocks(self, threads):
-        original(self, threads)
+    def seven_blocks(self, threads, adapt=False):
+        original(self, threads, adapt)
         if self.threads > 1:
             self.blocks = 7
 
     monkeypatch.setattr(Engine, "set_threads", seven_blocks)
     seven = relax.run(scene, packing.copy(), mu=0.5, progress=False, max_steps=600, threads=2)
     _assert_same_result(one, seven)
+
+
+class _Alternating(_threads.ThreadTuner):
+    """A tuner that ignores the clock: 2, 1, 1, 2, 2, 1, 1, ... threads, call after call."""
+
+    def choose(self):
+        self.calls += 1
+        return self.threads if (self.calls // 2) % 2 == 0 else 1
+
+
+def test_threads_chosen_call_by_call_give_the_serial_bits(data_small, monkeypatch):
+    # threads=None with the tuner: each chunk on 1 or 2 threads (here forced to alternate), the
+    # serial bits at every switch
+    packing = read(data_small / "ls_n2000_s2.h5")
+    scene = _scene()
+    one = relax.run(scene, packing.copy(), mu=0.5, progress=False, max_steps=2000, threads=1)
+    monkeypatch.setattr(_threads, "AUTO_MIN_GRAINS", 1000)
+    monkeypatch.setattr(_threads, "ThreadTuner", _Alternating)
+    auto = relax.run(scene, packing.copy(), mu=0.5, progress=False, max_steps=2000, threads=None)
+    assert auto.info["threads"] == 2
+    assert 0 < auto.info["steps_multithreaded"] < 2000
+    assert one.info["steps_multithreaded"] == 0
+    _assert_same_result(one, auto)
 
 
 def test_resume_with_another_thread_count_is_bit_for_bit(data_small, tmp_path):
