@@ -7,6 +7,7 @@ Usage::
     .venv/bin/python benchmarks/bench_relax.py --quick    # N = 10^3 only, fewer steps
     .venv/bin/python benchmarks/bench_relax.py --force-balance-only   # only the --long part
     .venv/bin/python benchmarks/bench_relax.py --threads       # threads 1 and 2 beside LAMMPS mpirun -np 1/2
+    .venv/bin/python benchmarks/bench_relax.py --tuner         # threads=None's tuner, quiet and loaded
 
 What it measures
 ----------------
@@ -40,6 +41,9 @@ What it measures
    in the same minutes (``ceiling``: a compute-bound ``prange`` loop with no memory traffic,
    timed on 1 and 2 threads in each round), the bound that relax's gain is judged against on a
    shared or virtual machine.
+4. ``--tuner``: ``threads=None`` (one thread or two, chosen call by call from wall time) beside
+   fixed 1 and 2 threads at N = 10^4, μ = 0 and 0.5, on the quiet machine and beside a busy
+   process the script starts (``benchmarks/results/relax_thread_tuner.json``).
 
 Results: a table on stdout and ``benchmarks/results/relax.json`` (with the
 machine, its load average -- other jobs share this 2-core machine -- and the
@@ -53,6 +57,7 @@ import ctypes
 import json
 import math
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -95,7 +100,7 @@ def packing(n: int) -> Packing:
     return Packing(p.positions, p.radii * 1.001, p.box)
 
 
-def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1):
+def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1, adapt: bool = False):
     from relax import _kernels_step as K
     from relax.engine import Engine
 
@@ -108,7 +113,7 @@ def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1):
         "protocol.skin": 0.1,
     }
     ell = MAT.length_scale_m(float(p.radii.mean()))
-    e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True, threads=threads)
+    e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True, threads=threads, adapt_threads=adapt)
     e.prm[K.P_DTMAX] = dt_red
     e.prm[K.P_FRAC] = 1e6
     return e
@@ -338,8 +343,6 @@ def lammps_worker(argv) -> int:
 
 def bench_lammps_mpi(p: Packing, mu: float, steps: int, dt_s: float, style: str, nprocs: int):
     """LAMMPS under ``mpirun -np nprocs`` (the mpich wheel's mpirun in the venv)."""
-    import subprocess
-
     mpirun = Path(sys.prefix) / "bin" / "mpirun"
     if not mpirun.is_file():
         return {"error": f"no {mpirun}"}
@@ -367,6 +370,76 @@ def bench_lammps_mpi(p: Packing, mu: float, steps: int, dt_s: float, style: str,
         if line.startswith("LAMMPS-RESULT "):
             return json.loads(line.split(" ", 1)[1])
     return {"error": f"mpirun exit {run.returncode}: {run.stderr[-500:]}"}
+
+
+def bench_tuner(n: int = 10000, mu: float = 0.5, calls: int = 20, reps: int = 3) -> dict:
+    """``threads=None``'s tuner beside fixed 1 and 2 threads, on a quiet machine and beside a busy process.
+
+    Three engines (1 thread, 2 threads, 2 threads with :class:`relax._threads.ThreadTuner`)
+    step in alternating segments of ``calls`` calls of 200 steps (the driver's chunk); the
+    second half of the rows runs with a busy-loop process started by this script (another
+    job on one of the cores).  Per segment: wall seconds, particle-steps per wall second, and
+    the steps the tuner ran on 2 threads.  Fresh engines per condition, so the tuner's
+    start-up calls are in the numbers.
+    """
+    p = threads_packing(n)
+    dt_red = time_step_red(p)
+    configs = {"1 thread": (1, False), "2 threads": (2, False), "tuner": (2, True)}
+    out = {"N": n, "phi": p.packing_fraction, "mu": mu, "calls_per_segment": calls, "steps_per_call": 200}
+    for load in ("quiet", "busy process beside"):
+        hog = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load != "quiet" else None
+        try:
+            engines = {k: _bench_engine(p, mu, dt_red, th, adapt) for k, (th, adapt) in configs.items()}
+            for e in engines.values():
+                e.step(10)
+            seg = {k: [] for k in engines}
+            for _ in range(reps):
+                for k, e in engines.items():
+                    mt0 = e.steps_multithreaded
+                    t0 = time.perf_counter()
+                    for _c in range(calls):
+                        e.step(200)
+                    wall = time.perf_counter() - t0
+                    seg[k].append(
+                        {
+                            "wall_s": wall,
+                            "particle_steps_per_wall_s": n * calls * 200 / wall,
+                            "steps_on_2_threads": int(e.steps_multithreaded - mt0),
+                            "loadavg_1": os.getloadavg()[0],
+                        }
+                    )
+            ref = engines["1 thread"]
+            out[load] = {
+                k: {
+                    "segments": v,
+                    "median_particle_steps_per_wall_s": float(np.median([x["particle_steps_per_wall_s"] for x in v])),
+                    "share_on_2_threads": sum(x["steps_on_2_threads"] for x in v) / (reps * calls * 200),
+                    "bit_identical_to_1_thread": bool(
+                        all(np.array_equal(getattr(engines[k], a), getattr(ref, a)) for a in ("x", "v", "f", "hist"))
+                    ),
+                }
+                for k, v in seg.items()
+            }
+        finally:
+            if hog is not None:
+                hog.kill()
+                hog.wait()
+        r = out[load]
+        print(
+            f"N={n} mu={mu} {load:20s} "
+            + "  ".join(
+                f"{k} {r[k]['median_particle_steps_per_wall_s']:.3g} ({r[k]['share_on_2_threads']:.0%} on 2 thr.)"
+                for k in r
+            )
+            + f"  particle-steps/wall s, load {os.getloadavg()[0]:.1f}",
+            flush=True,
+        )
+    return out
+
+
+def _wait_env() -> dict:
+    """libgomp's wait settings in the environment (relax sets ``GOMP_SPINCOUNT`` where neither is set)."""
+    return {k: os.environ.get(k) for k in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
 
 
 def threads_packing(n: int) -> Packing:
@@ -511,19 +584,35 @@ def main(argv=None) -> int:
     ap.add_argument("--reps", type=int, default=3, help="with --threads: alternating segments per thread count")
     ap.add_argument("--no-lammps", action="store_true", help="with --threads: relax (and the machine ceiling) only")
     ap.add_argument("-o", "--output", type=Path, default=None, help="with --threads: the JSON file to write")
+    ap.add_argument(
+        "--tuner",
+        action="store_true",
+        help="threads=None's tuner beside fixed 1 and 2 threads, quiet and beside a busy process, N = 10^4 "
+        "(benchmarks/results/relax_thread_tuner.json, or -o)",
+    )
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--lammps-worker":
         return lammps_worker(argv[1:])
     args = ap.parse_args(argv)
+    if args.tuner:
+        res = {"machine_start": machine(), "wait_policy_env": _wait_env()}
+        res["rows"] = [bench_tuner(10000, mu) for mu in (0.0, 0.5)]
+        res["wait_policy_used"] = _wait_env()
+        res["machine_end"] = machine()
+        out = args.output or ROOT / "benchmarks" / "results" / "relax_thread_tuner.json"
+        with atomic_path(out) as tmp:
+            Path(tmp).write_text(json.dumps(res, indent=1, default=float))
+        print(f"wrote {out}")
+        return 0
     if args.threads:
         res = {
             "machine_start": machine(),
-            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+            "wait_policy_env": _wait_env(),
             "note": "rates per wall second; relax 1 and 2 threads alternate in one process; LAMMPS under "
             "mpirun -np 1 / 2; the machine is shared (see loadavg per segment)",
         }
         res.update(threads_table([int(s) for s in args.sizes.split(",")], args.reps, lammps=not args.no_lammps))
-        res["omp_wait_policy_used"] = os.environ.get("OMP_WAIT_POLICY")  # relax sets PASSIVE if unset
+        res["wait_policy_used"] = _wait_env()  # relax sets GOMP_SPINCOUNT if neither is set
         res["machine_end"] = machine()
         out = args.output or ROOT / "benchmarks" / "results" / "relax_threads.json"
         with atomic_path(out) as tmp:
