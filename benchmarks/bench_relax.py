@@ -63,7 +63,7 @@ import tempfile
 import time
 from pathlib import Path
 
-if "--threads" not in sys.argv:
+if "--threads" not in sys.argv and "--tuner" not in sys.argv:
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
