@@ -85,7 +85,8 @@ def register(subparsers) -> None:
         type=int,
         default=None,
         metavar="K",
-        help="LocalCluster worker processes, one thread each (default: [dask] workers, 2)",
+        help="LocalCluster worker processes (default: [dask] workers; auto: the cores of this "
+        "process's affinity / [dask] cores_per_worker)",
     )
     p.add_argument("--no-report", action="store_true", help="do not draw the report at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")

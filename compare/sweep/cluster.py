@@ -20,8 +20,31 @@ from .index import run_path, write_index
 from .progress import eta
 from .runs import execute_run
 
-#: Environment of the worker processes: one thread each for numba, OpenMP and BLAS.
+#: Environment of the worker processes: one thread each for numba, OpenMP and BLAS
+#: (:func:`worker_env` gives numba ``[dask] cores_per_worker`` threads).
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+
+
+def worker_env(cores_per_worker: int = 1) -> dict:
+    """The worker processes' environment: numba's pool of ``cores_per_worker`` threads, BLAS and OpenMP 1.
+
+    A relax run of N ≥ 4000 grains and an analysis in a worker then use its cores
+    (``threads=None`` in relax: up to the pool, one thread while that measures faster).
+    """
+    return dict(WORKER_ENV, NUMBA_NUM_THREADS=str(int(cores_per_worker)))
+
+
+def local_workers(config: SweepConfig, workers: int | None = None) -> tuple[int, int]:
+    """``(workers, cores_per_worker)`` of a LocalCluster: ``--workers``, else ``[dask] workers``,
+    where ``"auto"`` is the cores of this process's affinity divided by ``cores_per_worker``
+    (at least 1): workers × cores per worker = the machine."""
+    from relax._threads import available_cores
+
+    per = int(config.dask["cores_per_worker"])
+    n = workers or config.dask["workers"]
+    if n == "auto":
+        n = max(1, available_cores() // per)
+    return int(n), per
 
 
 def error_text(future) -> tuple[str, str]:
@@ -47,14 +70,15 @@ def make_client(config: SweepConfig, scheduler: str | None, workers: int | None)
         return
     import logging
 
-    n_workers = workers or config.dask["workers"]
+    n_workers, per_worker = local_workers(config, workers)
+    env = worker_env(per_worker)
     settings = {
         "distributed.scheduler.allowed-failures": config.dask["allowed_failures"],
         # one task per worker thread at a time, so that "running" means running
         "distributed.scheduler.worker-saturation": 1.0,
     }
-    old_env = {k: os.environ.get(k) for k in WORKER_ENV}
-    os.environ.update(WORKER_ENV)  # inherited by the spawned workers as well
+    old_env = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)  # inherited by the spawned workers as well
     try:
         with dask.config.set(settings):
             cluster = LocalCluster(
@@ -62,7 +86,7 @@ def make_client(config: SweepConfig, scheduler: str | None, workers: int | None)
                 threads_per_worker=config.dask["threads_per_worker"],
                 processes=True,
                 dashboard_address=":0",
-                env=dict(WORKER_ENV),
+                env=dict(env),
                 memory_limit=config.dask["memory_limit"],
                 silence_logs=logging.CRITICAL,
             )

@@ -58,7 +58,8 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "report": ("boolean", True),
     },
     "dask": {
-        "workers": ("integer >= 1", 2),
+        "workers": ('integer >= 1 or "auto"', "auto"),
+        "cores_per_worker": ("integer >= 1", 1),
         "threads_per_worker": ("integer >= 1", 1),
         "retries": ("integer >= 0", 1),
         "allowed_failures": ("integer >= 0", 3),
@@ -123,7 +124,9 @@ def _mu_list(value, path, text):
 def _check_type(path, text, table, key, value):
     kind = _SCHEMA[table][key][0]
     ok = True
-    if kind.startswith("string"):
+    if kind.endswith('or "auto"') and value == "auto":
+        pass
+    elif kind.startswith("string"):
         ok = isinstance(value, str)
     elif kind == "boolean":
         ok = isinstance(value, bool)

@@ -169,9 +169,11 @@ def default_analyzer(packing, **options) -> dict:
     from compare.analyze import analyze
 
     options.setdefault("progress", False)
-    # the cluster runs one analysis per worker at a time: one thread each unless the sweep file's
-    # [analysis] asks for more (threads = k, e.g. with one worker of k threads for one large run)
-    options.setdefault("threads", 1)
+    # the cluster runs one analysis per worker at a time: the worker's numba pool ([dask]
+    # cores_per_worker, 1 by default) unless the sweep file's [analysis] options say otherwise
+    import numba
+
+    options.setdefault("threads", int(numba.config.NUMBA_NUM_THREADS))
     return analyze(packing, **options)
 
 

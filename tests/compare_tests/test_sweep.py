@@ -348,6 +348,24 @@ def test_cli_with_its_own_local_cluster(tmp_path, capsys):
     assert "--resume" in capsys.readouterr().err
 
 
+def _worker_pool():
+    import numba
+
+    return os.environ["NUMBA_NUM_THREADS"], int(numba.config.NUMBA_NUM_THREADS), os.environ["OMP_NUM_THREADS"]
+
+
+def test_local_cluster_workers_get_cores_per_worker():
+    """[dask] cores_per_worker reaches the worker processes as numba's pool (workers x cores = the machine)."""
+    from compare.sweep.cluster import make_client
+
+    cfg = parse_sweep(SWEEP.format(relax="", generator="", retries=0) + "cores_per_worker = 2\nworkers = 1\n")
+    before = os.environ.get("NUMBA_NUM_THREADS")
+    with make_client(cfg, None, None) as client:
+        pools = list(client.run(_worker_pool).values())
+    assert pools == [("2", 2, "1")]
+    assert os.environ.get("NUMBA_NUM_THREADS") == before  # this process's environment is restored
+
+
 def packing_config(path, packing):
     """One N = 20, one seed: the LS run copies ``packing`` (``[generator] packing``)."""
     path.write_text(

@@ -32,7 +32,8 @@ def test_minimal_file_and_defaults():
     assert cfg.protocols == ("rcp", "rlp")
     assert cfg.output == Path("runs") / "t"
     assert cfg.dask == {
-        "workers": 2,
+        "workers": "auto",
+        "cores_per_worker": 1,
         "threads_per_worker": 1,
         "retries": 1,
         "allowed_failures": 3,
@@ -74,6 +75,8 @@ def test_wrong_types_name_key_expected_and_line():
     line = text.splitlines().index('n = ["100"]') + 1
     _raises(text, rf"line {line}", r"\[sweep\] n", "expected integer >= 2", "'100'")
     _raises(minimal("[dask]\nworkers = 0"), r"\[dask\] workers", "expected integer >= 1", "got 0")
+    _raises(minimal("[dask]\nworkers = 'all'"), r"\[dask\] workers", 'expected integer >= 1 or "auto"', "'all'")
+    _raises(minimal("[dask]\ncores_per_worker = 0"), r"\[dask\] cores_per_worker", "expected integer >= 1")
     _raises(minimal("[dask]\nretries = 1.5"), r"\[dask\] retries")
     _raises(minimal("[analysis]\nreport = 'yes'"), r"\[analysis\] report", "boolean")
     _raises(minimal("mu_inf = -1"), r"\[sweep\] mu_inf", "finite number > 0")
@@ -365,3 +368,25 @@ def test_generator_packing_is_read_at_load_time(tmp_path):
     refused("spheres 0 and 1 overlap by 0.7")
     p.write(target)
     assert load_sweep(path).packing == target.resolve()
+
+
+@pytest.mark.parametrize(
+    ("dask", "cores", "expected"),
+    [
+        ("", 2, (2, 1)),  # the defaults: one worker per core
+        ("cores_per_worker = 2", 2, (1, 2)),  # one large run on the whole machine
+        ("cores_per_worker = 4", 16, (4, 4)),
+        ("cores_per_worker = 4", 2, (1, 4)),  # at least one worker
+        ("workers = 3\ncores_per_worker = 2", 16, (3, 2)),  # a number given is kept
+    ],
+)
+def test_workers_times_cores_per_worker_is_the_machine(monkeypatch, dask, cores, expected):
+    from compare.sweep import cluster
+    from relax import _threads
+
+    monkeypatch.setattr(_threads, "available_cores", lambda: cores)
+    cfg = parse_sweep(minimal("[dask]\n" + dask))
+    assert cluster.local_workers(cfg) == expected
+    assert cluster.local_workers(cfg, workers=5) == (5, expected[1])  # --workers overrides
+    env = cluster.worker_env(expected[1])
+    assert env["NUMBA_NUM_THREADS"] == str(expected[1]) and env["OMP_NUM_THREADS"] == "1"
