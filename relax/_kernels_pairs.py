@@ -29,7 +29,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from llvmlite import ir
 from numba import njit
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from hardpack._numba import JIT, JIT_FAST
 
@@ -38,10 +41,22 @@ TWO = np.uint64(2)
 THREE = np.uint64(3)
 
 
+@intrinsic
+def cycles(typingctx):
+    """The CPU's time-stamp counter (``llvm.readcyclecounter``), int64 ticks: the per-block timing
+    by which the engine balances the multi-threaded step's blocks (wall time only moves the split)."""
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.IntType(64), [])
+        return builder.call(cgutils.get_or_insert_function(builder.module, fnty, "llvm.readcyclecounter"), [])
+
+    return types.int64(), codegen
+
+
 class CrossPairs(NamedTuple):
     """Blocks and cross pairs of the multi-threaded pair loop (``relax/_tpl_ppairs.py``), rebuilt with the list."""
 
-    blk: np.ndarray  #: (nblk+1,) int64, block b holds grains blk[b]:blk[b+1] (equal counts)
+    blk: np.ndarray  #: (nblk+1,) int64, block b holds grains blk[b]:blk[b+1] (fractions ``split`` of N)
     cstart: np.ndarray  #: (nblk+1,) int64, the cross pairs of block b's rows are slots cstart[b]:cstart[b+1]
     ck: np.ndarray  #: (C,) int64, list entry of each cross slot (increasing)
     crow: np.ndarray  #: (C,) int64, row grain i of each cross slot
@@ -66,17 +81,30 @@ class PairScratch(NamedTuple):
 
 
 @njit(**JIT)
-def cross_structure(start, nbj, nblk):
+def cross_structure(start, nbj, split):
     """Blocks and cross pairs of a half list for ``nblk`` threads (see ``relax/_tpl_ppairs.py``'s docstring).
+
+    Parameters
+    ----------
+    start, nbj : ndarray
+        The half list (CSR rows; neighbours j > i).
+    split : (nblk+1,) float64
+        Block boundaries as fractions of N, non-decreasing from 0 to 1 (:func:`even_split`, or as
+        the engine balanced them): block b holds grains floor(split[b] N) to floor(split[b+1] N) - 1,
+        and the cross pass's share b about that fraction of the cross pairs.  Any split gives the
+        same bits.
 
     Returns
     -------
     relax._kernels_pairs.CrossPairs
     """
     n = start.shape[0] - 1
+    nblk = split.shape[0] - 1
     blk = np.empty(nblk + 1, np.int64)
-    for b in range(nblk + 1):
-        blk[b] = (b * n) // nblk
+    blk[0] = 0
+    for b in range(1, nblk):
+        blk[b] = min(n, max(blk[b - 1], int(split[b] * n)))
+    blk[nblk] = n
     cstart = np.zeros(nblk + 1, np.int64)
     for b in range(nblk):
         hi = blk[b + 1]
@@ -108,23 +136,34 @@ def cross_structure(start, nbj, nblk):
         j = nbj[ck[c]]
         inc_c[fill[j]] = c
         fill[j] += 1
-    return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c, even_rows(crow, nblk))
+    return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c, even_rows(crow, split))
 
 
 @njit(**JIT)
-def even_rows(crow, nparts):
-    """Split the cross slots into ``nparts`` runs of about equal length that end at row boundaries.
+def even_split(nblk):
+    """The split of :func:`cross_structure` into ``nblk`` equal blocks: (nblk+1,) fractions b / nblk."""
+    out = np.empty(nblk + 1)
+    for b in range(nblk + 1):
+        out[b] = b / nblk
+    return out
+
+
+@njit(**JIT)
+def even_rows(crow, split):
+    """Split the cross slots into shares of about the fractions ``split``, each ending at a row boundary.
 
     With a half list all cross pairs are rows of earlier blocks than their j (with 2 blocks: all
     in block 0), so splitting ``cross_pass`` by block left the last thread idle; evaluated in any
     split the pairs give the same bits (each is evaluated once, from its own inputs, a whole row
-    at a time as in the serial loop).
+    at a time as in the serial loop).  Share b runs on the thread of block b, so it gets that
+    block's fraction (the split the engine balanced to that thread's speed).
 
     Parameters
     ----------
     crow : (C,) int64
         Row grain of each cross slot (non-decreasing).
-    nparts : int
+    split : (nparts+1,) float64
+        Fractions from 0 to 1 (:func:`cross_structure`).
 
     Returns
     -------
@@ -132,10 +171,11 @@ def even_rows(crow, nparts):
         Slot boundaries, from 0 to C, non-decreasing; a boundary inside a row moves to the row's end.
     """
     nc = crow.shape[0]
+    nparts = split.shape[0] - 1
     out = np.empty(nparts + 1, np.int64)
     out[0] = 0
     for b in range(1, nparts):
-        c = max(out[b - 1], (b * nc) // nparts)
+        c = min(nc, max(out[b - 1], int(split[b] * nc)))
         while c > 0 and c < nc and crow[c] == crow[c - 1]:
             c += 1
         out[b] = c

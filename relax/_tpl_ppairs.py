@@ -53,7 +53,7 @@ from numba import njit, prange  # noqa: E402
 
 from hardpack._numba import JIT, JIT_FAST  # noqa: E402
 from relax._kernels_codegen import kernel_module  # noqa: E402
-from relax._kernels_pairs import ONE, THREE, TWO, PairScratch, cross_structure  # noqa: E402, F401 (re-exported)
+from relax._kernels_pairs import ONE, THREE, TWO, PairScratch, cross_structure, cycles  # noqa: E402, F401 (re-exported)
 
 ROT = FRIC or ROLL
 JIT_PAR = dict(JIT_FAST, parallel=True)
@@ -93,6 +93,7 @@ def cross_pass(
     cm,
     cs,
     bov,
+    tcyc,
 ):
     """Evaluate the cross pairs into the scratch slots, in parallel over the shares ``csplit``
     (:func:`relax._kernels_pairs.even_rows`: equal numbers of slots, whole rows each).
@@ -108,6 +109,7 @@ def cross_pass(
     law = (estar, g8, mu, cdamp, xt, mur, weps, hdt)
     nblk = csplit.shape[0] - 1
     for b in prange(nblk):
+        tick = cycles()
         maxov = 0.0
         c0 = csplit[b]
         cend = csplit[b + 1]
@@ -183,6 +185,7 @@ def cross_pass(
                 cs[c4 + THREE] = sqi * sq_inv_m[j]
             c0 = c1
         bov[b] = maxov
+        tcyc[b] += cycles() - tick
 
 
 @njit(inline="always", **JIT_FAST)
@@ -267,7 +270,7 @@ def stored_cross(c, cf, ct, cm, cs):
 
 
 @njit(**JIT_PAR)
-def block_pass(m, g, nl, law, cross, work, want_sums):
+def block_pass(m, g, nl, law, cross, work, want_sums, tcyc):
     """The rows of every block, in parallel over blocks (a hot kernel).
 
     Each block starts its grains from their incoming cross pairs (:func:`start_from_cross`),
@@ -287,6 +290,9 @@ def block_pass(m, g, nl, law, cross, work, want_sums):
         and, for blocks ≥ 1 with ``want_sums``, their contacts' (F_n, r) in ``pfn``, ``pr``.
     want_sums : bool
         Compute the virial chain (else the blocks' virial and Σ F_n stay 0).
+    tcyc : (nblk,) float64
+        Time-stamp-counter ticks of each block added (:func:`relax._kernels_pairs.cycles`), by
+        which the engine balances the split; they decide nothing computed here.
     """
     x, v, w, f, tq, stiff, _, box = m
     R, inv_m, sq_inv_m, _ = g
@@ -295,6 +301,7 @@ def block_pass(m, g, nl, law, cross, work, want_sums):
     con, cf, ct, cm, cs, pfn, pr, bres, bint, _ = work
     nblk = blk.shape[0] - 1
     for b in prange(nblk):
+        tick = cycles()
         lo = blk[b]
         hi = blk[b + 1]
         start_from_cross(lo, hi, R, inv_m, f, tq, stiff, inc_start, inc_c, con, cf, ct, cm, cs)
@@ -417,14 +424,16 @@ def block_pass(m, g, nl, law, cross, work, want_sums):
         bres[b, 3] = om2
         bint[b, 0] = ncont
         bint[b, 1] = qpos - q0pos
+        tcyc[b] += cycles() - tick
 
 
 @njit(**JIT_FAST)
-def pair_forces(m, g, nl, law, cross, work, want_sums):
+def pair_forces(m, g, nl, law, cross, work, want_sums, tcyc):
     """The serial ``pair_forces`` (non-recording) on ``cross.blk.shape[0] - 1`` blocks run in parallel:
     the same arguments but the records, the same results bit for bit; plus the block structure of
     :func:`cross_structure`, the scratch of :func:`work_arrays` and ``want_sums``: when False the
-    virial and Σ F_n returned are 0 (not needed at this step)."""
+    virial and Σ F_n returned are 0 (not needed at this step); ``tcyc`` (nblk,) gets each block's
+    time-stamp-counter ticks added (:func:`block_pass`)."""
     con, cf, ct, cm, cs, _, _, _, _, bov = work
     estar, g8, mu, cdamp, xt, mur, weps, hdt = law
     # flat: see cross_pass
@@ -456,8 +465,9 @@ def pair_forces(m, g, nl, law, cross, work, want_sums):
         cm,
         cs,
         bov,
+        tcyc,
     )
-    block_pass(m, g, nl, law, cross, work, want_sums)
+    block_pass(m, g, nl, law, cross, work, want_sums, tcyc)
     blk = cross.blk
     start = nl.start
     bres = work.bres

@@ -38,6 +38,7 @@ from relax._kernels_neighbors import (  # noqa: E402
     wrap_into,
     wrap_into_par,
 )
+from relax._kernels_pairs import cycles  # noqa: E402
 from relax._kernels_step import (  # noqa: E402
     NONFINITE,
     OK,
@@ -141,38 +142,45 @@ def scale_par(x, sc, xref, box, box_ref):
 
 
 @njit(parallel=True, **JIT_FAST)
-def kick_drift_par(x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, xref, box, box_ref):
-    """PAR: the serial kick and drift, grain by grain on numba's threads (the same values).
+def kick_drift_par(x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, xref, box, box_ref, blk, tcyc):
+    """PAR: the serial kick and drift, grain by grain on numba's threads (the same values), each
+    thread on the grains of its block of the pair loop (``blk``; their forces are in its cache),
+    adding its time-stamp-counter ticks to ``tcyc[b]``.
 
     Returns the kinetic energy (×2) summed in the threads' order, for the finiteness
     check only (the statistic is :func:`kinetic_serial`'s sum), and, without the servo
     (which moves the grains once more), the next step's :func:`max_displacement2_par`."""
-    n = x.shape[0]
+    nblk = blk.shape[0] - 1
     ke = 0.0
     dmax2 = 0.0
     sc0 = box[0] / box_ref[0]
     sc1 = box[1] / box_ref[1]
     sc2 = box[2] / box_ref[2]
-    for i in prange(n):
-        im = inv_m[i]
-        kei = 0.0
-        for d in range(3):
-            vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
-            v[i, d] = vv
-            x[i, d] += vv * dt
-            kei += vv * vv / im
-        if ROT:
-            iI = inv_I[i]
+    for b in prange(nblk):
+        tick = cycles()
+        keb = 0.0
+        dmb = 0.0
+        for i in range(blk[b], blk[b + 1]):
+            im = inv_m[i]
             for d in range(3):
-                ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
-                w[i, d] = ww
-                kei += ww * ww / iI
-        ke += kei
-        if not SERVO:
-            d0 = x[i, 0] - xref[i, 0] * sc0
-            d1 = x[i, 1] - xref[i, 1] * sc1
-            d2 = x[i, 2] - xref[i, 2] * sc2
-            dmax2 = max(dmax2, d0 * d0 + d1 * d1 + d2 * d2)
+                vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
+                v[i, d] = vv
+                x[i, d] += vv * dt
+                keb += vv * vv / im
+            if ROT:
+                iI = inv_I[i]
+                for d in range(3):
+                    ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
+                    w[i, d] = ww
+                    keb += ww * ww / iI
+            if not SERVO:
+                d0 = x[i, 0] - xref[i, 0] * sc0
+                d1 = x[i, 1] - xref[i, 1] * sc1
+                d2 = x[i, 2] - xref[i, 2] * sc2
+                dmb = max(dmb, d0 * d0 + d1 * d1 + d2 * d2)
+        ke += keb
+        dmax2 = max(dmax2, dmb)
+        tcyc[b] += cycles() - tick
     return ke, dmax2
 
 
@@ -341,7 +349,7 @@ def store_stats(stats, P, sumfn, ncont, om2, maxov, nwall):
 
 
 @njit(**JIT_FAST)
-def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
+def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, split=None, tcyc=None):
     """Advance ``nsteps`` leapfrog steps (a hot kernel; its steps are the inlined functions above).
 
     Evaluates the forces at the start (with the pending tangential increment
@@ -365,8 +373,12 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
         Written at the last force evaluation if ``record`` (capacity-sized arrays).
     nsteps : int
     record : bool
-    nblk : int
-        PAR only: blocks (threads) of the pair loop; any number gives the same bits.
+    split : ndarray (nblk+1,) float64
+        PAR only: the blocks (one per thread) of the pair loop and of the integration, as
+        fractions of N (:func:`relax._kernels_pairs.cross_structure`); any split gives the same bits.
+    tcyc : ndarray (nblk,) float64
+        PAR only: each block's time-stamp-counter ticks are added here (the engine balances
+        ``split`` by them between calls: wall time moves the split, never a result).
 
     Returns
     -------
@@ -390,8 +402,8 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
     sig_max = 2.0 * rmax
     if PAR:
         # PAR: the pair loop's blocks and cross pairs (rebuilt with the list) and its scratch
-        nblk = max(1, min(nblk, n))
-        cross = cross_structure(nlist.start, nlist.nbj, nblk)
+        nblk = split.shape[0] - 1
+        cross = cross_structure(nlist.start, nlist.nbj, split)
         work = work_arrays(cross.ck.shape[0], nlist.nbj.shape[0], nblk)
     dmax2_next = -1.0  # PAR: the rebuild test's maximum, computed in the previous step's last loop
     for s in range(nsteps + 1):
@@ -404,7 +416,7 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
                 return OVERFLOW
             stats[S_NBUILD] += 1
             if PAR:
-                cross = cross_structure(nlist.start, nlist.nbj, nblk)
+                cross = cross_structure(nlist.start, nlist.nbj, split)
                 work = work_arrays(cross.ck.shape[0], nlist.nbj.shape[0], nblk)
         # ---------------------------------------------------- forces
         law = PairLaw(estar, g8, mu, cdamp, xt, mur, weps, prm[P_PENDING])
@@ -437,7 +449,7 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
             # the virial and Σ F_n (a serial chain) only where they are used: by the servo, and as
             # statistics after the last evaluation of the chunk (recording uses the serial loop)
             want = SERVO or s == nsteps
-            vir, sumfn, ncont, maxov, om2 = ppairs(fm, grains, fl, law, cross, work, want)
+            vir, sumfn, ncont, maxov, om2 = ppairs(fm, grains, fl, law, cross, work, want, tcyc)
         else:
             vir, sumfn, ncont, maxov, om2 = pairs(fm, grains, fl, law, records)
         nwall = 0
@@ -472,6 +484,8 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, nblk=1):
                 nlist.xref,
                 box,
                 nlist.box_ref,
+                cross.blk,
+                tcyc,
             )
             if s == nsteps - 1 and math.isfinite(ke):
                 ke = kinetic_serial(v, w, grains.inv_m, grains.inv_I)  # the statistic: the serial loop's sum

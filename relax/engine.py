@@ -181,6 +181,41 @@ class Engine:
         self.kernel = K.make_chunk(*self._kernel_args, par=threads > 1)
         #: with ``adapt``: the tuner choosing the threads of each call (else None)
         self.tuner = ThreadTuner(threads) if adapt and threads > 1 else None
+        self._reset_split()
+
+    def _reset_split(self) -> None:
+        """Equal blocks for the multi-threaded kernel (``split``: fractions of N; ``tcyc``: ticks per block)."""
+        from ._kernels_pairs import even_split
+
+        #: the multi-threaded kernel's blocks, as fractions of N, balanced between calls (:meth:`_balance`)
+        self.split = even_split(self.blocks)
+        self.tcyc = np.zeros(self.blocks)
+
+    def _balance(self) -> None:
+        """Move the block boundaries so that every block takes the same time on its thread.
+
+        A thread's block gets the fraction of N its measured speed (fraction / ticks, the
+        kernel's time-stamp counts of the call just made) asks for, half-way from the old one
+        (damping), at least a quarter of an equal share.  Threads are not equally fast on a
+        shared or virtual machine: one vCPU of this 2-core VM ran a compute loop 1.8× slower than
+        the other, the slower one changing from minute to minute, and on a workstation P and E
+        cores differ.  Any split gives the same bits (the blocks only reorder no sum: see
+        ``relax/_tpl_ppairs.py``), so the clock moves the boundaries and nothing else.
+        """
+        t = self.tcyc
+        if t.shape[0] < 2 or not np.all(t > 0):
+            t[:] = 0.0
+            return
+        width = np.diff(self.split)
+        speed = width / t
+        new = 0.5 * width + 0.5 * speed / speed.sum()
+        new = np.maximum(new, 0.25 / t.shape[0])
+        new /= new.sum()
+        split = np.zeros(t.shape[0] + 1)
+        split[1:] = np.cumsum(new)
+        split[-1] = 1.0
+        self.split = split
+        t[:] = 0.0
 
     # --------------------------------------------------------------- lists
     def rebuild(self) -> None:
@@ -281,8 +316,12 @@ class Engine:
             if threads > 1:
                 from ._threads import numba_threads
 
+                if self.split.shape[0] != self.blocks + 1:
+                    self._reset_split()
                 with numba_threads(threads):
-                    code = kernel(*args, self.blocks)
+                    code = kernel(*args, self.split, self.tcyc)
+                if code == K.OK:
+                    self._balance()
             else:
                 code = kernel(*args)
             if code == K.OK:

@@ -257,11 +257,11 @@ def test_cross_pairs_of_an_unsorted_packing_give_the_serial_bits(data_small, mu)
         g = K.Grains(e.R, e.inv_m, e.sq_inv_m, e.inv_I)
         if threaded:
             par = kernel_module("ppairs", fric=fric, roll=False, rspr=False, dmode=2)
-            cross = par.cross_structure(e.start, e.nbj, 2)
+            cross = par.cross_structure(e.start, e.nbj, np.array([0.0, 0.5, 1.0]))
             assert cross.ck.shape[0] > 0.3 * e.start[-1]  # many cross pairs
             with _threads.numba_threads(2):
                 sums = par.pair_forces(
-                    m, g, nl, law, cross, par.work_arrays(cross.ck.shape[0], e.nbj.shape[0], 2), True
+                    m, g, nl, law, cross, par.work_arrays(cross.ck.shape[0], e.nbj.shape[0], 2), True, np.zeros(2)
                 )
         else:
             z1, zb = np.zeros(0), np.zeros(0, np.bool_)
