@@ -40,7 +40,8 @@ What it measures
    file; ``--no-lammps`` relax alone).  Every row also carries the machine's own 2-thread gain
    in the same minutes (``ceiling``: a compute-bound ``prange`` loop with no memory traffic,
    timed on 1 and 2 threads in each round), the bound that relax's gain is judged against on a
-   shared or virtual machine.
+   shared or virtual machine; ``ceiling_throughput`` is the same with independent vector
+   multiply-adds, which (unlike the latency-bound chain) feel a busy hyperthread beside a vCPU.
 4. ``--tuner``: ``threads=None`` (one thread or two, chosen call by call from wall time) beside
    fixed 1 and 2 threads at N = 10^4, μ = 0 and 0.5, on the quiet machine and beside a busy
    process the script starts (``benchmarks/results/relax_thread_tuner.json``).
@@ -137,18 +138,47 @@ def _ceiling_kernel():
     return chain
 
 
-def machine_ceiling_segment(threads: int, chain=None) -> float:
-    """Wall seconds of one fixed amount of :func:`_ceiling_kernel` work (≈ 0.2 s on one core) on ``threads``."""
+def _throughput_kernel():
+    """A throughput-bound ``prange`` loop: independent vector multiply-adds on a 4 KB array per
+    element of the loop (L1-resident, no memory traffic).  Unlike the square-root chain, which
+    leaves a core's execution units idle, it slows down when a vCPU shares its physical core
+    with a busy hyperthread of another tenant (seen here: one vCPU 1.8x slower than the other)."""
+    from numba import njit, prange
+
+    @njit(parallel=True, fastmath=True, cache=True)
+    def fma(a, reps):
+        out = np.empty(a.shape[0])
+        for t in prange(a.shape[0]):
+            x = a[t].copy()
+            for _ in range(reps):
+                for k in range(x.shape[0]):
+                    x[k] = x[k] * 0.999999 + 1e-7
+            out[t] = x.sum()
+        return out
+
+    return fma
+
+
+def machine_ceiling_segment(threads: int, chain=None, kind: str = "latency") -> float:
+    """Wall seconds of one fixed amount of ceiling work (≈ 0.2 s on one core) on ``threads``:
+    :func:`_ceiling_kernel` (``kind="latency"``) or :func:`_throughput_kernel` (``"throughput"``)."""
     import numba
 
-    chain = chain or _ceiling_kernel()
-    a = np.linspace(0.5, 1.5, 100_000)
     old = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        chain(a, 2)
-        t0 = time.perf_counter()
-        chain(a, 400)
+        if kind == "latency":
+            chain = chain or _ceiling_kernel()
+            a = np.linspace(0.5, 1.5, 100_000)
+            chain(a, 2)
+            t0 = time.perf_counter()
+            chain(a, 400)
+        else:
+            chain = chain or _throughput_kernel()
+            a = np.random.default_rng(0).random((4, 512))
+            chain(a, 2)
+            t0 = time.perf_counter()
+            chain(a, 1_000_000)
         return time.perf_counter() - t0
     finally:
         numba.set_num_threads(old)
@@ -171,7 +201,9 @@ def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, thread
         engines[th].init_s = time.perf_counter() - t0
     seg = {th: [] for th in threads}
     chain = _ceiling_kernel()
+    fma = _throughput_kernel()
     ceil = {th: [] for th in threads}
+    ceil_t = {th: [] for th in threads}
     for _ in range(reps):
         for th, e in engines.items():
             t0, c0 = time.perf_counter(), time.process_time()
@@ -179,13 +211,19 @@ def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, thread
             seg[th].append((time.perf_counter() - t0, time.process_time() - c0, os.getloadavg()[0]))
         for th in threads:
             ceil[th].append(machine_ceiling_segment(th, chain))
+            ceil_t[th].append(machine_ceiling_segment(th, fma, "throughput"))
     ref = engines[threads[0]]
     out = {
         "ceiling": {
             "segments_wall_s": ceil,
             # the machine's own 2-thread gain: median over the rounds of (1-thread time / 2-thread time)
             "gain": float(np.median([a / b for a, b in zip(ceil[threads[0]], ceil[threads[-1]])])),
-        }
+        },
+        # the same with the throughput-bound loop (sensitive to a busy hyperthread beside a vCPU)
+        "ceiling_throughput": {
+            "segments_wall_s": ceil_t,
+            "gain": float(np.median([a / b for a, b in zip(ceil_t[threads[0]], ceil_t[threads[-1]])])),
+        },
     }
     for th, e in engines.items():
         walls = sorted(w for w, _, _ in seg[th])
@@ -497,7 +535,7 @@ def threads_table(sizes, reps: int, lammps: bool = True) -> dict:
         return (
             f"N={row['N']:6d} mu={row['mu']:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
             f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}; machine ceiling "
-            f"x{r['ceiling']['gain']:.2f}; bits equal {r[2]['bit_identical_to_threads_1']})  "
+            f"x{r['ceiling']['gain']:.2f} latency / x{r['ceiling_throughput']['gain']:.2f} throughput; bits equal {r[2]['bit_identical_to_threads_1']})  "
             f"LAMMPS granular np1 {f(lmp['granular_np1'])} "
             f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
             f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})"

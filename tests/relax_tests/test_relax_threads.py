@@ -10,6 +10,8 @@ background damping, FIRE, gravity walls) are `slow` (each compiles its own paral
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from relax_helpers import engine as make_engine
@@ -95,6 +97,41 @@ def test_threads_chosen_call_by_call_give_the_serial_bits(data_small, monkeypatc
     assert 0 < auto.info["steps_multithreaded"] < 2000
     assert one.info["steps_multithreaded"] == 0
     _assert_same_result(one, auto)
+
+
+def test_uneven_split_gives_the_serial_bits(data_small, monkeypatch):
+    # the balancer may move the block boundary anywhere: a 10 % / 90 % split, held fixed
+    packing = read(data_small / "ls_n2000_s2.h5")
+    scene = _scene()
+    one = relax.run(scene, packing.copy(), mu=0.5, progress=False, max_steps=600, threads=1)
+
+    def lopsided(self):
+        self.split = np.array([0.0, 0.1, 1.0])[: self.blocks + 1] if self.blocks == 2 else self.split
+        self.tcyc[:] = 0.0
+
+    monkeypatch.setattr(Engine, "_balance", lopsided)
+    uneven = relax.run(scene, packing.copy(), mu=0.5, progress=False, max_steps=600, threads=2)
+    _assert_same_result(one, uneven)
+
+
+def test_balance_gives_the_slower_thread_fewer_grains():
+    # ticks of one call: block 1 took twice as long for the same share -> it gets less, damped
+    e = make_engine(np.random.default_rng(0).random((40, 3)) * 5.0, np.full(40, 0.3), np.full(3, 5.0))
+    e.blocks = 2
+    e._reset_split()
+    e.tcyc[:] = [1.0e6, 2.0e6]
+    e._balance()
+    # speeds 0.5 / 1e6 and 0.25 / 1e6 ask for 2/3 and 1/3; half-way from 1/2: 7/12 and 5/12
+    np.testing.assert_allclose(e.split, [0.0, 7.0 / 12.0, 1.0], rtol=1e-12)
+    assert np.all(e.tcyc == 0.0)
+    e.tcyc[:] = [1.0e6, 0.0]  # a block without ticks (empty or not run): the split stays
+    e._balance()
+    np.testing.assert_allclose(e.split, [0.0, 7.0 / 12.0, 1.0], rtol=1e-12)
+    for _ in range(60):  # a stalled thread: its share shrinks to the floor (a quarter of 1/2, renormalised)
+        e.tcyc[:] = [1.0, 1.0e12]
+        e._balance()
+    # fixed point of w = 0.125 / (1 - w/2 + 0.125): w = 1.125 - sqrt(1.125^2 - 0.25)
+    assert 1.0 - e.split[1] == pytest.approx(1.125 - math.sqrt(1.125**2 - 0.25), rel=1e-6)
 
 
 def test_resume_with_another_thread_count_is_bit_for_bit(data_small, tmp_path):
