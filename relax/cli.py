@@ -152,9 +152,13 @@ def run_command(args) -> int:
             return 128 + exc.signum
         result.info["scene"] = str(args.scene)
         result.write(out)
+        threads = ""
+        if result.info["threads"] > 1:
+            done = max(1, int(result.info["steps"]))
+            threads = f" threads={result.info['threads']} ({result.info['steps_multithreaded'] / done:.0%} of steps)"
         print(
             f"{out}: mu={mu:g} phi={result.packing_fraction:.5f} Z={result.info['Z']:.4f} "
-            f"converged={result.info['converged']}"
+            f"converged={result.info['converged']}{threads}"
         )
         if not result.info["converged"]:
             print(

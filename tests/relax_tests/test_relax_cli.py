@@ -81,7 +81,11 @@ def test_threads_option(tmp_path):
     assert r.returncode == 3, r.stderr
     from relax._threads import numba_pool
 
-    assert read(tmp_path / "a.h5").info["threads"] == min(2, numba_pool())
+    info = read(tmp_path / "a.h5").info
+    assert info["threads"] == min(2, numba_pool())
+    if numba_pool() > 1:  # a number given: every step on that many threads, and the summary says so
+        assert info["steps_multithreaded"] == info["steps"] == 200
+        assert "threads=2 (100% of steps)" in r.stdout
     r = _coordinon_relax("--threads", "0")
     assert r.returncode == 2 and "--threads" in r.stderr
 
