@@ -184,6 +184,34 @@ def machine_ceiling_segment(threads: int, chain=None, kind: str = "latency") -> 
         numba.set_num_threads(old)
 
 
+def vcpu_probe(fma=None) -> dict:
+    """Seconds of one thread of :func:`_throughput_kernel` work pinned to each core of the affinity in turn.
+
+    On this VM the two vCPUs are not equally fast (one ran 0.066 s, the other 0.12-0.20 s, which
+    one changing from minute to minute); every row carries this probe so that its threads gain
+    can be read against the machine's state.  The main thread's affinity is restored afterwards.
+    """
+    import numba
+
+    fma = fma or _throughput_kernel()
+    cores = sorted(os.sched_getaffinity(0))
+    a = np.random.default_rng(0).random((1, 512))
+    old = numba.get_num_threads()
+    numba.set_num_threads(1)
+    out = {}
+    try:
+        for c in cores:
+            os.sched_setaffinity(0, {c})
+            fma(a, 2)
+            t0 = time.perf_counter()
+            fma(a, 1_000_000)
+            out[str(c)] = time.perf_counter() - t0
+    finally:
+        os.sched_setaffinity(0, set(cores))
+        numba.set_num_threads(old)
+    return out
+
+
 def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, threads=(1, 2), reps: int = 3):
     """Engines with each thread count, stepped in alternating segments; median rates per wall and CPU s.
 
@@ -204,6 +232,7 @@ def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, thread
     fma = _throughput_kernel()
     ceil = {th: [] for th in threads}
     ceil_t = {th: [] for th in threads}
+    probes = []
     for _ in range(reps):
         for th, e in engines.items():
             t0, c0 = time.perf_counter(), time.process_time()
@@ -212,6 +241,7 @@ def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, thread
         for th in threads:
             ceil[th].append(machine_ceiling_segment(th, chain))
             ceil_t[th].append(machine_ceiling_segment(th, fma, "throughput"))
+        probes.append(vcpu_probe(fma))
     ref = engines[threads[0]]
     out = {
         "ceiling": {
@@ -220,6 +250,8 @@ def bench_relax_threads(p: Packing, mu: float, steps: int, dt_red: float, thread
             "gain": float(np.median([a / b for a, b in zip(ceil[threads[0]], ceil[threads[-1]])])),
         },
         # the same with the throughput-bound loop (sensitive to a busy hyperthread beside a vCPU)
+        # one thread pinned to each core, once per round (s; equal cores give equal times)
+        "vcpu_probe_s": probes,
         "ceiling_throughput": {
             "segments_wall_s": ceil_t,
             "gain": float(np.median([a / b for a, b in zip(ceil_t[threads[0]], ceil_t[threads[-1]])])),
@@ -527,6 +559,11 @@ def mu_rows(n: int, p: Packing, timings, line) -> list[dict]:
     return rows
 
 
+def _probe_text(probes: list) -> str:
+    """The median seconds of :func:`vcpu_probe` per core, "a / b"."""
+    return " / ".join(f"{np.median([q[c] for q in probes]):.3f}" for c in probes[0])
+
+
 def threads_table(sizes, reps: int, lammps: bool = True) -> dict:
     f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
 
@@ -535,7 +572,8 @@ def threads_table(sizes, reps: int, lammps: bool = True) -> dict:
         return (
             f"N={row['N']:6d} mu={row['mu']:3.1f}  relax 1 thread {f(r[1]):>9}  2 threads {f(r[2]):>9} "
             f"(x{r[2]['particle_steps_per_wall_s'] / r[1]['particle_steps_per_wall_s']:.2f}; machine ceiling "
-            f"x{r['ceiling']['gain']:.2f} latency / x{r['ceiling_throughput']['gain']:.2f} throughput; bits equal {r[2]['bit_identical_to_threads_1']})  "
+            f"x{r['ceiling']['gain']:.2f} latency / x{r['ceiling_throughput']['gain']:.2f} throughput; one thread "
+            f"pinned per core {_probe_text(r['vcpu_probe_s'])} s; bits equal {r[2]['bit_identical_to_threads_1']})  "
             f"LAMMPS granular np1 {f(lmp['granular_np1'])} "
             f"np2 {f(lmp['granular_np2'])}  legacy np1 {f(lmp['legacy_np1'])} np2 {f(lmp['legacy_np2'])}  "
             f"particle-steps/wall s (load {os.getloadavg()[0]:.1f})"
