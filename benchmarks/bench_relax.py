@@ -639,6 +639,13 @@ def force_balance(n: int, mu: float):
     return out
 
 
+def _write_json(res: dict, out: Path) -> None:
+    """Write the results ``res`` to ``out`` atomically and say so."""
+    with atomic_path(out) as tmp:
+        Path(tmp).write_text(json.dumps(res, indent=1, default=float))
+    print(f"wrote {out}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="N = 10^3 only, fewer steps")
@@ -676,9 +683,7 @@ def main(argv=None) -> int:
         res["wait_policy_used"] = _wait_env()
         res["machine_end"] = machine()
         out = args.output or ROOT / "benchmarks" / "results" / "relax_thread_tuner.json"
-        with atomic_path(out) as tmp:
-            Path(tmp).write_text(json.dumps(res, indent=1, default=float))
-        print(f"wrote {out}")
+        _write_json(res, out)
         return 0
     if args.threads:
         res = {
@@ -691,16 +696,12 @@ def main(argv=None) -> int:
         res["wait_policy_used"] = _wait_env()  # relax sets GOMP_SPINCOUNT if neither is set
         res["machine_end"] = machine()
         out = args.output or ROOT / "benchmarks" / "results" / "relax_threads.json"
-        with atomic_path(out) as tmp:
-            Path(tmp).write_text(json.dumps(res, indent=1, default=float))
-        print(f"wrote {out}")
+        _write_json(res, out)
         return 0
     if args.force_balance_only:
         res = {"machine_start": machine(), "force_balance": force_balance(10000, 0.1), "machine_end": machine()}
         out = ROOT / "benchmarks" / "results" / "relax_force_balance.json"
-        with atomic_path(out) as tmp:
-            Path(tmp).write_text(json.dumps(res, indent=1, default=float))
-        print(f"wrote {out}")
+        _write_json(res, out)
         return 0
     sizes = [1000] if args.quick else [1000, 10000]
     rows = []
@@ -740,9 +741,7 @@ def main(argv=None) -> int:
     res["machine_end"] = machine()
     out = ROOT / "benchmarks" / "results" / "relax.json"
     out.parent.mkdir(exist_ok=True)
-    with atomic_path(out) as tmp:
-        Path(tmp).write_text(json.dumps(res, indent=1, default=float))
-    print(f"wrote {out}")
+    _write_json(res, out)
     return 0
 
 
