@@ -89,7 +89,7 @@ def cross_structure(start, nbj, split):
     start, nbj : ndarray
         The half list (CSR rows; neighbours j > i).
     split : (nblk+1,) float64
-        Block boundaries as fractions of N, non-decreasing from 0 to 1 (:func:`even_split`, or as
+        Block boundaries as fractions of N, non-decreasing from 0 to 1 (b / nblk at first, then as
         the engine balanced them): block b holds grains floor(split[b] N) to floor(split[b+1] N) - 1,
         and the cross pass's share b about that fraction of the cross pairs.  Any split gives the
         same bits.
@@ -137,15 +137,6 @@ def cross_structure(start, nbj, split):
         inc_c[fill[j]] = c
         fill[j] += 1
     return CrossPairs(blk, cstart, ck, crow, inc_start, inc_c, even_rows(crow, split))
-
-
-@njit(**JIT)
-def even_split(nblk):
-    """The split of :func:`cross_structure` into ``nblk`` equal blocks: (nblk+1,) fractions b / nblk."""
-    out = np.empty(nblk + 1)
-    for b in range(nblk + 1):
-        out[b] = b / nblk
-    return out
 
 
 @njit(**JIT)

@@ -185,10 +185,8 @@ class Engine:
 
     def _reset_split(self) -> None:
         """Equal blocks for the multi-threaded kernel (``split``: fractions of N; ``tcyc``: ticks per block)."""
-        from ._kernels_pairs import even_split
-
         #: the multi-threaded kernel's blocks, as fractions of N, balanced between calls (:meth:`_balance`)
-        self.split = even_split(self.blocks)
+        self.split = np.arange(self.blocks + 1) / self.blocks
         self.tcyc = np.zeros(self.blocks)
 
     def _balance(self) -> None:
