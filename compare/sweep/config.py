@@ -123,10 +123,10 @@ def _mu_list(value, path, text):
 
 def _check_type(path, text, table, key, value):
     kind = _SCHEMA[table][key][0]
-    ok = True
     if kind.endswith('or "auto"') and value == "auto":
-        pass
-    elif kind.startswith("string"):
+        return
+    ok = True
+    if kind.startswith("string"):
         ok = isinstance(value, str)
     elif kind == "boolean":
         ok = isinstance(value, bool)
