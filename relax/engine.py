@@ -197,8 +197,8 @@ class Engine:
         (damping), at least a quarter of an equal share.  Threads are not equally fast on a
         shared or virtual machine: one vCPU of this 2-core VM ran a compute loop 1.8× slower than
         the other, the slower one changing from minute to minute, and on a workstation P and E
-        cores differ.  Any split gives the same bits (the blocks only reorder no sum: see
-        ``relax/_tpl_ppairs.py``), so the clock moves the boundaries and nothing else.
+        cores differ.  Any split gives the same bits (every sum keeps the serial order whatever
+        the blocks: see ``relax/_tpl_ppairs.py``), so the clock moves the boundaries and nothing else.
         """
         t = self.tcyc
         if t.shape[0] < 2 or not np.all(t > 0):
@@ -314,8 +314,6 @@ class Engine:
             if threads > 1:
                 from ._threads import numba_threads
 
-                if self.split.shape[0] != self.blocks + 1:
-                    self._reset_split()
                 with numba_threads(threads):
                     code = kernel(*args, self.split, self.tcyc)
                 if code == K.OK:

@@ -70,6 +70,7 @@ def test_block_count_does_not_change_the_bits(data_small, monkeypatch):
         original(self, threads, adapt)
         if self.threads > 1:
             self.blocks = 7
+            self._reset_split()
 
     monkeypatch.setattr(Engine, "set_threads", seven_blocks)
     seven = relax.run(scene, packing.copy(), mu=0.5, progress=False, max_steps=600, threads=2)
