@@ -104,6 +104,39 @@ def cell_of_length(v, clen, n):
 
 
 @njit(**JIT)
+def cell_sort(positions, box, nc, length_rule):
+    """The stable permutation of ``positions`` by cell (x slowest, z fastest): a counting sort.
+
+    O(N + cells), one pass to count and one to place.  ``length_rule`` selects
+    :func:`cell_of_length` (cells of length ``box / nc``), else :func:`cell_of`.  Ties keep the
+    input order, so the result is :func:`numpy.argsort` (``kind="stable"``) of the cell keys.
+    """
+    n = positions.shape[0]
+    clen = box / nc
+    ncell = nc[0] * nc[1] * nc[2]
+    key = np.empty(n, np.int64)
+    start = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        k = 0
+        for d in range(3):
+            if length_rule:
+                c = cell_of_length(positions[i, d], clen[d], nc[d])
+            else:
+                c = cell_of(positions[i, d], box[d], nc[d])
+            k = k * nc[d] + c
+        key[i] = k
+        start[k + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        k = key[i]
+        order[start[k]] = i
+        start[k] += 1
+    return order
+
+
+@njit(**JIT)
 def cell_list(x, box, nc):
     """Linked-list cells of positions ``x`` (N, 3) on ``nc`` cells per axis, rule "fraction".
 

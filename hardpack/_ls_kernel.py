@@ -24,6 +24,10 @@ changed course since (its counter ``cnt`` moved: a collision, or a wrap into
 the box, which changes the image codes towards it) is stale and is predicted
 again when it comes up.  A shell escape without a wrap leaves the particle's
 trajectory untouched, so the events that others predicted with it stay valid.
+As soon as the loop knows the particles it will predict (i, and j after a
+collision), it prefetches their neighbours' rows, counters and calendar paths
+(``warm``): past the L2 cache the misses of a prediction then overlap the work
+before it instead of following one another.
 The hot loop calls no function that takes arrays except the calendar update
 and, on shell escapes, the cell and list helpers:
 such calls cost more than the arithmetic here, and the helpers are compiled
@@ -67,7 +71,7 @@ from collections import namedtuple
 from numba import njit
 
 from ._ls_events import ROOT, calendar_set
-from ._ls_steps import collide, next_event, shell_escape
+from ._ls_steps import collide, next_event, shell_escape, warm
 from ._ls_table import EV_ESCAPE, EV_PREDICT, NCOL, allocate, finish_window, start_window  # noqa: F401
 from ._numba import JIT, JIT_HELPER
 
@@ -92,18 +96,23 @@ Search = namedtuple("Search", ["skin", "cap", "use_cells", "nc", "clen", "nimg"]
 
 
 @njit(**JIT)
-def run_window(x, v, a, box, win, search):
+def run_window(x, v, a, order, box, win, search):
     """Run events from time 0 until ``win.t_end``, ``win.max_coll`` collisions or ``win.max_events`` events.
 
     Parameters
     ----------
     x : float64 (N, 3)
-        Positions at time 0, wrapped into [0, L); overwritten with the
-        positions at the window's final time, wrapped.
+        Positions at time 0; overwritten with the positions at the window's
+        final time, wrapped into [0, L).  Left as it was if the status is
+        OVERFLOW, so that the caller can repeat the window with a larger ``cap``.
     v : float64 (N, 3)
-        Velocities; overwritten.
+        Velocities; overwritten (not on OVERFLOW).
     a : float64 (N,)
         Diameters relative to the mean-diameter scale: R_i(t) = a_i σ(t) / 2.
+    order : int64 (N,)
+        The kernel's particle order: its k-th particle is the caller's
+        ``order[k]`` (the driver passes the cell order, so that neighbours sit
+        close together in memory).  The results come back in the caller's order.
     box : float64 (3,)
         Box lengths.
     win : Window
@@ -128,6 +137,7 @@ def run_window(x, v, a, box, win, search):
         x,
         v,
         a,
+        order,
         box,
         win.sigma0,
         search.skin,
@@ -144,7 +154,7 @@ def run_window(x, v, a, box, win, search):
         return OVERFLOW, 0.0, 0, 0, 0, 0.0
     status, t, ncoll, nesc, nstale, virial = event_loop(win, search, box, pt, nl, cells, cal, scr, buf)
     if status != OVERFLOW:
-        finish_window(x, v, pt.P, t, box)
+        finish_window(x, v, order, pt.P, t, box)
     return status, t, ncoll, nesc, nstale, virial
 
 
@@ -198,9 +208,11 @@ def event_loop(win, search, box, pt, nl, cells, cal, scr, buf):
         npred = 1
         j = -1
         e = ev[i, 0]
+        warm(i, pt, nl, cal)
         if e >= 0:
             # ---- a collision with the neighbour entry e, unless j changed course since
             j = e >> sb
+            warm(j, pt, nl, cal)
             if cnt[j] != ev[i, 1]:
                 nstale += 1
                 j = -1

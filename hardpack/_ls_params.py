@@ -33,6 +33,14 @@ FCC_PHI = math.pi / math.sqrt(18.0)
 MAX_N = (1 << 26) - 1  # packed neighbour entries: index << 5 | image code in an int32
 SKIN = 0.25  # shell radius − sphere radius, in mean diameters
 WINDOW_GROWTH = 0.01  # largest relative growth of σ in one window
+#: Collisions per window: 20 per sphere, at least 2·10^4, at most ``max(10^6, 4 N)``.  The cap
+#: of 10^6 (about 2 s) keeps signals, progress lines and checkpoints prompt; above N = 2.5·10^5
+#: a window keeps 4 collisions per sphere, so that its O(N) start (0.7 s at N = 10^6: the lists,
+#: the calendar and N first predictions) stays a small part of it (docs/generator.md, "Large N").
+WINDOW_COLLISIONS_PER_SPHERE = 20
+WINDOW_MIN_COLLISIONS = 20_000
+WINDOW_MAX_COLLISIONS = 1_000_000
+WINDOW_MAX_PER_SPHERE = 4
 OVERLAP_TOL = 1e-10  # input overlaps below this (relative to the pair's contact distance) are round-off
 #: Largest accepted growth rate γ (also for ``final_growth_rate``).  Above γ ≈ 10 a sphere moves
 #: less than 1e-3 of a diameter while σ grows by 1 %: the compression is athermal and φ_J no

@@ -25,7 +25,11 @@ from ._ls_params import (
     EVENTS_PER_COLLISION,
     EVENTS_PER_SPHERE,
     SKIN,
+    WINDOW_COLLISIONS_PER_SPHERE,
     WINDOW_GROWTH,
+    WINDOW_MAX_COLLISIONS,
+    WINDOW_MAX_PER_SPHERE,
+    WINDOW_MIN_COLLISIONS,
     _check_growth_rate,
 )
 from ._ls_state import LSState, save_state
@@ -183,16 +187,15 @@ def _run_kernel(state: LSState, plan: _Plan, amax: float):
     use_cells, nc, clen, nimg = _grid(state.box, 2.0 * rs_max * (1 + 1e-9), state.n)
     order = _cell_order(state.positions, state.box, nc)
     win = Window(float(plan.sig0), float(plan.g_abs), float(plan.t_end), int(plan.budget), int(plan.max_events))
+    x = state.positions.copy()  # the kernel writes the window's end into these, in the state's order
+    v = state.velocities.copy()
+    a = np.ascontiguousarray(state.diameters, dtype=np.float64)
     while True:
-        x = state.positions[order]
-        v = state.velocities[order]
         search = Search(SKIN, int(state.neighbour_capacity), use_cells, nc, clen, nimg)
-        status, t_fin, ncoll, nesc, nstale, virial = run_window(x, v, state.diameters[order], state.box, win, search)
+        status, t_fin, ncoll, nesc, nstale, virial = run_window(x, v, a, order, state.box, win, search)
         if status != OVERFLOW:
             break
         state.neighbour_capacity *= 2
-    x[order] = x.copy()  # back to the caller's particle order
-    v[order] = v.copy()
     return x, v, status, t_fin, ncoll, virial
 
 
@@ -331,7 +334,14 @@ def _settings(
         )
     if max_collisions is not None and (int(max_collisions) != max_collisions or max_collisions < 0):
         raise ValueError(f"max_collisions: expected a non-negative integer, got {max_collisions!r}")
-    wcoll = int(window_collisions or min(max(20 * state.n, 20000), 1_000_000))
+    n = state.n
+    wcoll = int(
+        window_collisions
+        or min(
+            max(WINDOW_COLLISIONS_PER_SPHERE * n, WINDOW_MIN_COLLISIONS),
+            max(WINDOW_MAX_COLLISIONS, WINDOW_MAX_PER_SPHERE * n),
+        )
+    )
     return _Settings(
         gamma=gamma,
         gamma_final=gamma_final,
@@ -392,7 +402,8 @@ def run(
         True prints a line (collisions/s, φ, p) to stderr every ~2 s; a
         callable gets ``(state, rate)`` instead.
     window_collisions : int, optional
-        Collisions per window (default 20 N, at least 2·10^4, at most 10^6: ~2 s).
+        Collisions per window (default 20 N, at least 2·10^4, at most max(10^6, 4 N):
+        ~2 s below N = 2.5·10^5; :data:`hardpack._ls_params.WINDOW_MAX_COLLISIONS`).
     final_growth_rate : float, optional
         Growth rate once the reduced pressure exceeds ``final_pressure``
         (default: ``growth_rate``).  The contact network is frozen in during

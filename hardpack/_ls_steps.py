@@ -1,4 +1,5 @@
-"""The named steps of the LS event loop: collision update, shell escape, next-event prediction.
+"""The named steps of the LS event loop: collision update, shell escape, next-event prediction,
+and the prefetch that warms the caches for a prediction.
 
 Each step works on the named tuples of :mod:`hardpack._ls_table` and is
 inlined into the event loop of :func:`hardpack._ls_kernel.run_window`
@@ -15,6 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._intrinsics import prefetch
 from ._ls_cells import (
     cell_index,
     cell_insert,
@@ -33,6 +35,35 @@ from .geometry import wrap_coord
 
 INF = math.inf
 STEP = dict(JIT, inline="always")
+
+
+# ------------------------------------------------------------------ prefetch
+#: Calendar levels above the leaf whose sibling groups :func:`warm` prefetches: at N = 10^6 the
+#: tree has 10 levels and the upper ones stay cached.
+WARM_LEVELS = 4
+
+
+@njit(**STEP)
+def warm(p, pt, nl, cal):
+    """Prefetch what predicting particle p will read: its neighbours' table rows and counters,
+    and the lowest :data:`WARM_LEVELS` sibling groups of its calendar path.
+
+    Called as soon as the event loop knows which particles it will predict, before it
+    processes the event, so that the cache misses of up to 2 × 12 neighbour rows overlap the
+    collision and the other particle's prediction instead of following each other.  Changes
+    no value.  Past the 2 MB L2 (N ≳ 2·10^4) it makes the φ = 0.5 fluid 1.4–1.8× faster
+    (docs/generator.md, "Large N"); below, it costs nothing measurable.
+    """
+    usb = np.uint64(nl.sb)
+    for k in range(nl.nb_n[p]):
+        jn = np.uint64(np.uint32(nl.nb[p, k])) >> usb
+        prefetch(pt.P, jn)
+        prefetch(pt.cnt, jn)
+    pos = np.uint64(cal.base) + np.uint64(p)
+    for _ in range(WARM_LEVELS):
+        prefetch(cal.tkey, pos)
+        prefetch(cal.tid, pos)
+        pos = (pos >> np.uint64(2)) + np.uint64(2)
 
 
 # ------------------------------------------------------------------ collision update

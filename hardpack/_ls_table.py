@@ -149,27 +149,29 @@ def allocate(n, box, cap, use_cells, nc, nimg):
 
 
 @njit(**JIT)
-def start_window(x, v, a, box, sigma0, skin, use_cells, nc, clen, nimg, pt, nl, cells, cal, scr):
+def start_window(x, v, a, order, box, sigma0, skin, use_cells, nc, clen, nimg, pt, nl, cells, cal, scr):
     """Fill the table, build shells, cells and lists at t = 0, and give everyone a "predict" event.
 
-    With cells each pair of shells is tested once (``build_lists``); in a
-    small box each particle scans all images.  Every particle starts with a
-    "predict" event at t = 0, so that the event loop's one prediction site
-    serves all.  Wraps ``x`` into the box.  Returns False if a neighbour
-    list overflowed.
+    Row k of the table is the caller's particle ``order[k]``, its position
+    wrapped into the box (``x`` itself is not changed).  With cells each pair
+    of shells is tested once (``build_lists``); in a small box each particle
+    scans all images.  Every particle starts with a "predict" event at t = 0,
+    so that the event loop's one prediction site serves all.  Returns False
+    if a neighbour list overflowed.
     """
     P = pt.P
     c = pt.c
     rs = pt.rs
     n = x.shape[0]
     for i in range(n):
-        wrap_row(i, x, box)
+        o = order[i]
         for d in range(3):
-            P[i, COL_X + d] = x[i, d]
-            P[i, COL_V + d] = v[i, d]
-            c[i, d] = x[i, d]
-        P[i, COL_A] = a[i]
-        rs[i] = 0.5 * a[i] * sigma0 + skin
+            xd = wrap_coord(x[o, d], box[d])
+            P[i, COL_X + d] = xd
+            P[i, COL_V + d] = v[o, d]
+            c[i, d] = xd
+        P[i, COL_A] = a[o]
+        rs[i] = 0.5 * a[o] * sigma0 + skin
         P[i, COL_RS] = rs[i]
         if use_cells:
             cell_insert(i, cell_index(c, i, nc, clen), cells.head, cells.nxt, cells.prv, cells.cell_of)
@@ -197,10 +199,12 @@ def start_window(x, v, a, box, sigma0, skin, use_cells, nc, clen, nimg, pt, nl, 
 
 
 @njit(**JIT)
-def finish_window(x, v, P, t, box):
-    """Write every particle's position at time ``t`` (wrapped) and velocity into ``x``, ``v``."""
+def finish_window(x, v, order, P, t, box):
+    """Write every particle's position at time ``t`` (wrapped) and velocity into ``x``, ``v``,
+    row k of the table into the caller's row ``order[k]``."""
     for i in range(x.shape[0]):
+        o = order[i]
         for d in range(3):
-            x[i, d] = P[i, COL_X + d] + P[i, COL_V + d] * t
-            v[i, d] = P[i, COL_V + d]
-        wrap_row(i, x, box)
+            x[o, d] = P[i, COL_X + d] + P[i, COL_V + d] * t
+            v[o, d] = P[i, COL_V + d]
+        wrap_row(o, x, box)

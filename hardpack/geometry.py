@@ -44,6 +44,8 @@ import numpy as np
 
 #: rule names of :func:`cell_coords` / :func:`spatial_order` / :func:`rsa_place`
 RULES = ("fraction", "length")
+#: most cells for which :func:`spatial_order` counts per cell (8 bytes each) instead of sorting keys
+MAX_SORT_CELLS = 1 << 26
 #: no limit on the cells per axis or on trials (for :func:`grid_counts`, :func:`rsa_place`)
 NO_CAP = 1 << 62
 #: the numba primitives, defined in :mod:`hardpack._geometry_kernels` and importable from here
@@ -56,6 +58,7 @@ KERNELS = (
     "cell_of",
     "cell_of_length",
     "cell_list",
+    "cell_sort",
     "rsa_kernel",
 )
 
@@ -166,12 +169,18 @@ def spatial_order(positions, box, nc, rule: str = "fraction") -> np.ndarray:
     -------
     ndarray, shape (N,), int64.
     """
+    if rule not in RULES:
+        raise ValueError(f"rule: expected one of {RULES}, got {rule!r}")
+    box = np.asarray(box, dtype=np.float64)
+    nc = np.asarray(nc, dtype=np.int64)
+    if np.prod(nc) <= MAX_SORT_CELLS:
+        from ._geometry_kernels import cell_sort
+
+        # a counting sort (one pass to count, one to place): 10^6 particles in ~20 ms, where
+        # numpy's argsort of the keys took 0.1-0.3 s (docs/generator.md, "Large N")
+        return cell_sort(np.ascontiguousarray(positions, dtype=np.float64), box, nc, rule == "length")
     g = cell_coords(positions, box, nc, rule)
     key = (g[:, 0] * nc[1] + g[:, 1]) * nc[2] + g[:, 2]
-    if np.prod(nc) <= 1 << 16:
-        # numpy's stable sort is a radix sort for 16-bit keys; a stable sort's result does
-        # not depend on the key's integer type
-        key = key.astype(np.uint16)
     return np.argsort(key, kind="stable").astype(np.int64)
 
 

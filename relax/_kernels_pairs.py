@@ -29,28 +29,14 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from llvmlite import ir
 from numba import njit
-from numba.core import cgutils, types
-from numba.extending import intrinsic
 
+from hardpack._intrinsics import cycles  # noqa: F401 (re-exported to the kernel templates)
 from hardpack._numba import JIT, JIT_FAST
 
 ONE = np.uint64(1)
 TWO = np.uint64(2)
 THREE = np.uint64(3)
-
-
-@intrinsic
-def cycles(typingctx):
-    """The CPU's time-stamp counter (``llvm.readcyclecounter``), int64 ticks: the per-block timing
-    by which the engine balances the multi-threaded step's blocks (wall time only moves the split)."""
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(64), [])
-        return builder.call(cgutils.get_or_insert_function(builder.module, fnty, "llvm.readcyclecounter"), [])
-
-    return types.int64(), codegen
 
 
 class CrossPairs(NamedTuple):

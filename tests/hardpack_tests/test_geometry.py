@@ -473,3 +473,18 @@ def test_check_positive():
     ):
         with pytest.raises(err, match="x: "):
             check_positive("x", bad)
+
+
+@pytest.mark.parametrize("rule", ["fraction", "length"])
+def test_counting_sort_equals_the_stable_key_sort(rule, rng, monkeypatch):
+    """``spatial_order``'s counting sort gives the stable argsort of the cell keys, ties in input
+    order, also for coordinates outside the box (clamped) and many particles per cell."""
+    box = np.array([5.0, 6.5, 4.2])
+    nc = np.array([4, 7, 3])
+    pos = rng.uniform(-1.0, 1.0, (3000, 3)) * box * 1.2  # outside [0, L) on both sides
+    pos[:200] = pos[0]  # ties
+    got = G.spatial_order(pos, box, nc, rule)
+    monkeypatch.setattr(G, "MAX_SORT_CELLS", 0)  # the key sort
+    np.testing.assert_array_equal(got, G.spatial_order(pos, box, nc, rule))
+    where = np.argsort(got)  # the slot of each input particle
+    np.testing.assert_array_equal(np.diff(where[:200]), 1)  # the ties sit together, in input order

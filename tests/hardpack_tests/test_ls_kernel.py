@@ -36,6 +36,7 @@ def test_first_event_is_the_earliest_pair_collision(n, gamma, size_ratio):
         x,
         v,
         st.diameters,
+        np.arange(st.n),
         st.box,
         Window(st.sigma, gamma, 0.1 / max(gamma, 1e-9), 1, 1 << 40),
         Search(SKIN, cap, use, nc, clen, nimg),
@@ -54,6 +55,7 @@ def test_small_box_image_scan_runs_without_overlaps():
         x,
         v,
         st.diameters,
+        np.arange(st.n),
         st.box,
         Window(st.sigma, 0.0, math.inf, 2000, 1 << 40),
         Search(SKIN, 64, use, nc, clen, nimg),
@@ -80,9 +82,31 @@ def test_window_work_is_bounded_by_the_event_budget():
         x,
         v,
         st.diameters,
+        np.arange(st.n),
         st.box,
         Window(st.sigma, gamma, 0.01 / gamma, 20000, 2000),
         Search(SKIN, cap, use, nc, clen, nimg),
     )
     assert status == EVENT_LIMIT
     assert ncoll + nesc + nstale <= 2000 and ncoll < 20000
+
+
+def test_window_order_is_only_a_storage_order():
+    """``run_window(..., order)`` equals the window run on arrays permuted by ``order`` beforehand,
+    with the results put back: the kernel reads and writes through the permutation, bit for bit
+    (the driver passes the cell order without copying the particles into it)."""
+    st = init(400, seed=5, size_ratio=1.5, phi_init=0.35)
+    rs_max = 0.5 * st.diameters.max() * st.sigma * 1.05 + SKIN
+    use, nc, clen, nimg = _grid(st.box, 2 * rs_max, st.n)
+    assert use
+    cap = _capacity(st, st.diameters.max() + 2 * SKIN) * 2
+    win = Window(st.sigma, 0.05, 0.5, 20000, 1 << 40)
+    search = Search(SKIN, cap, use, nc, clen, nimg)
+    order = np.random.default_rng(2).permutation(st.n)
+    x, v = st.positions.copy(), st.velocities.copy()
+    got = run_window(x, v, st.diameters, order, st.box, win, search)
+    xs, vs = st.positions[order], st.velocities[order]
+    ref = run_window(xs, vs, st.diameters[order], np.arange(st.n), st.box, win, search)
+    assert got[0] == ref[0] and got[2] == ref[2] > 1000
+    np.testing.assert_array_equal(x[order], xs)
+    np.testing.assert_array_equal(v[order], vs)
