@@ -5,14 +5,15 @@ compressed from φ = 0.30 to 0.50 at growth rate 0.1, equilibrated for 5 N colli
 ``--collisions`` collisions at φ = 0.50 without growth are timed.  Recorded: collisions per CPU
 second of that last run (``time.process_time``) and per wall second, the compression's rate,
 and ``ru_maxrss`` of the process.  ``--window`` sets the collisions per event window as a
-multiple of N (default: the generator's own rule, ``min(max(20 N, 20000), 10^6)``).
+multiple of N (default: the generator's own rule, ``min(max(20 N, 20000), max(10^6, 4 N))``).
 What a user compares with: the same code at N = 10^4 (goals: cost per collision within 1.5× at
 N = 10^5 and within 2× at 10^6), and a C event-driven code (Smallenburg's EDMD) for which the
 issue measured the same 2× loss from N = 10^4 to 10^5.
 
     .venv/bin/python benchmarks/bench_ls_large.py [--sizes 1e4,1e5,1e6] [--collisions 2e7] [--window 20]
+        [--out results/ls_large.json]
 
-Writes benchmarks/results/ls_large.json and prints a table.  About 1, 1 and 6 minutes of one
+Writes the JSON (``--out``, relative to benchmarks/) and prints a table.  About 1, 1 and 6 minutes of one
 core for N = 10^4, 10^5 and 10^6.
 """
 
@@ -59,6 +60,7 @@ def main() -> int:
     ap.add_argument("--sizes", default="1e4,1e5,1e6")
     ap.add_argument("--collisions", default="2e7", help="timed collisions per size")
     ap.add_argument("--window", type=float, default=None, help="collisions per window, in units of N")
+    ap.add_argument("--out", default="results/ls_large.json", help="result file, relative to benchmarks/")
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -89,7 +91,7 @@ def main() -> int:
     for r in rows:
         print(f"N={r['N']:>8d}  cost per collision / N={rows[0]['N']}: {base / r['coll_per_cpu_s']:.2f}")
     info["loadavg_after"] = list(os.getloadavg())
-    res = HERE / "results" / "ls_large.json"
+    res = HERE / args.out
     from hardpack.atomic import atomic_path
 
     with atomic_path(res, suffix=".json") as tmp:
