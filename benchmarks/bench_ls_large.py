@@ -12,6 +12,12 @@ issue measured the same 2× loss from N = 10^4 to 10^5.
 
     .venv/bin/python benchmarks/bench_ls_large.py [--sizes 1e4,1e5,1e6] [--collisions 2e7] [--window 20]
         [--out results/ls_large.json]
+    .venv/bin/python benchmarks/bench_ls_large.py --jams 1e5 [--growth 0.02] --out results/ls_jams_n1e5.json
+
+``--jams N`` instead jams N spheres at the default growth rate with hardpack and then with
+spheropack (the PyPI package's C++ core, stop at p = 10^12), each in a fresh process one after
+the other: wall and CPU time, collisions, φ, p, Z − 6 and peak RSS of each (what a user of
+spheropack compares with).
 
 Writes the JSON (``--out``, relative to benchmarks/) and prints a table.  About 1, 1 and 6 minutes of one
 core for N = 10^4, 10^5 and 10^6.
@@ -55,19 +61,63 @@ def child(n: int, collisions: int, window: float | None) -> None:
     print(json.dumps(row))
 
 
+def jam_child(code: str, n: int, growth: float) -> None:
+    import resource
+
+    from bench_ls import jam, jam_spheropack
+
+    row = jam(n, growth) if code == "hardpack" else jam_spheropack(n, growth)
+    row["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(json.dumps(row))
+
+
+def jams(n: int, growth: float) -> list:
+    """Rows of a hardpack and a spheropack jam of ``n`` spheres, each in its own process."""
+    rows = []
+    for code in ("hardpack", "spheropack"):
+        load = list(os.getloadavg())
+        out = subprocess.run(
+            [sys.executable, __file__, "--jam-child", code, str(n), str(growth)],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+        row = json.loads(out.strip().splitlines()[-1])
+        row["load_before"], row["load_after"] = load, list(os.getloadavg())
+        rows.append(row)
+        print(
+            f"{row['code']:>18s}  N={n}  growth {growth}: {row['wall_s']:.1f} s wall, {row['cpu_s']:.1f} s CPU, "
+            f"{row['collisions']:.3e} collisions ({row['coll_per_s']:.3e}/CPU-s), φ={row['phi']:.5f}, "
+            f"p={row['p']:.2e}, Z-6={row['Z_minus_6']:.3f}, peak RSS {row['peak_rss_mib']:.0f} MiB, load {load[0]:.1f}",
+            flush=True,
+        )
+    return rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1e4,1e5,1e6")
     ap.add_argument("--collisions", default="2e7", help="timed collisions per size")
     ap.add_argument("--window", type=float, default=None, help="collisions per window, in units of N")
     ap.add_argument("--out", default="results/ls_large.json", help="result file, relative to benchmarks/")
+    ap.add_argument("--jams", type=float, default=None, help="jam this N with hardpack and spheropack instead")
+    ap.add_argument("--growth", type=float, default=0.02, help="growth rate of --jams (the generator's default)")
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--jam-child", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.jam_child:
+        code, n, g = args.jam_child
+        jam_child(code, int(n), float(g))
+        return 0
     if args.child:
         n, k, w = args.child
         child(int(n), int(k), None if w == "none" else float(w))
         return 0
     info = machine()
+    if args.jams is not None:
+        rows = jams(int(args.jams), args.growth)
+        _write(HERE / args.out, {"machine": info, "jams": rows})
+        return 0
     rows = []
     for n in (int(float(x)) for x in args.sizes.split(",")):
         load = list(os.getloadavg())
@@ -90,14 +140,17 @@ def main() -> int:
     base = rows[0]["coll_per_cpu_s"]
     for r in rows:
         print(f"N={r['N']:>8d}  cost per collision / N={rows[0]['N']}: {base / r['coll_per_cpu_s']:.2f}")
-    info["loadavg_after"] = list(os.getloadavg())
-    res = HERE / args.out
+    _write(HERE / args.out, {"machine": info, "rows": rows})
+    return 0
+
+
+def _write(res: Path, doc: dict) -> None:
     from hardpack.atomic import atomic_path
 
+    doc["machine"]["loadavg_after"] = list(os.getloadavg())
     with atomic_path(res, suffix=".json") as tmp:
-        Path(tmp).write_text(json.dumps({"machine": info, "rows": rows}, indent=1))
+        Path(tmp).write_text(json.dumps(doc, indent=1))
     print(f"wrote {res}")
-    return 0
 
 
 if __name__ == "__main__":
