@@ -110,6 +110,27 @@ def kick(u, force, inv_mass, dt, alpha, gdamp):
     return u
 
 
+@njit(inline="always", **JIT_FAST)
+def kick_drift_grain(i, x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, ke):
+    """Kick grain i's v (and ω) by dt, drift its x; returns ``ke`` plus its 2 × KE terms.
+
+    The one integration body of the serial :func:`kick_drift` and of each thread's block in
+    :func:`kick_drift_par`: the same operations in the same order, hence the same bits."""
+    im = inv_m[i]
+    for d in range(3):
+        vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
+        v[i, d] = vv
+        x[i, d] += vv * dt
+        ke += vv * vv / im
+    if ROT:
+        iI = inv_I[i]
+        for d in range(3):
+            ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
+            w[i, d] = ww
+            ke += ww * ww / iI
+    return ke
+
+
 @njit(parallel=True, **JIT_FAST)
 def max_displacement2_par(x, xref, sc0, sc1, sc2):
     """PAR: max_i |x_i − xref_i·sc|² (the list's rebuild test) on numba's threads (a max: same value)."""
@@ -161,18 +182,7 @@ def kick_drift_par(x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, xref, box
         keb = 0.0
         dmb = 0.0
         for i in range(blk[b], blk[b + 1]):
-            im = inv_m[i]
-            for d in range(3):
-                vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
-                v[i, d] = vv
-                x[i, d] += vv * dt
-                keb += vv * vv / im
-            if ROT:
-                iI = inv_I[i]
-                for d in range(3):
-                    ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
-                    w[i, d] = ww
-                    keb += ww * ww / iI
+            keb = kick_drift_grain(i, x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, keb)
             if not SERVO:
                 d0 = x[i, 0] - xref[i, 0] * sc0
                 d1 = x[i, 1] - xref[i, 1] * sc1
@@ -282,18 +292,7 @@ def kick_drift(g, m, dt, alpha, gbg, grot):
     inv_I = g.inv_I
     ke = 0.0
     for i in range(x.shape[0]):
-        im = inv_m[i]
-        for d in range(3):
-            vv = kick(v[i, d], f[i, d], im, dt, alpha, gbg)
-            v[i, d] = vv
-            x[i, d] += vv * dt
-            ke += vv * vv / im
-        if ROT:
-            iI = inv_I[i]
-            for d in range(3):
-                ww = kick(w[i, d], tq[i, d], iI, dt, alpha, grot)
-                w[i, d] = ww
-                ke += ww * ww / iI
+        ke = kick_drift_grain(i, x, v, w, f, tq, inv_m, inv_I, dt, alpha, gbg, grot, ke)
     return ke
 
 
