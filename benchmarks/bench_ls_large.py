@@ -61,6 +61,19 @@ def child(n: int, collisions: int, window: float | None) -> None:
     print(json.dumps(row))
 
 
+def _in_child(*args) -> dict:
+    """Run this script with ``args`` in a fresh process; its last stdout line (JSON) with the load
+    average before and after.  A failing child's stderr is printed before the error."""
+    load = list(os.getloadavg())
+    proc = subprocess.run([sys.executable, __file__, *map(str, args)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stderr)
+        proc.check_returncode()
+    row = json.loads(proc.stdout.strip().splitlines()[-1])
+    row["load_before"], row["load_after"] = load, list(os.getloadavg())
+    return row
+
+
 def jam_child(code: str, n: int, growth: float) -> None:
     import resource
 
@@ -75,15 +88,8 @@ def jams(n: int, growth: float) -> list:
     """Rows of a hardpack and a spheropack jam of ``n`` spheres, each in its own process."""
     rows = []
     for code in ("hardpack", "spheropack"):
-        load = list(os.getloadavg())
-        out = subprocess.run(
-            [sys.executable, __file__, "--jam-child", code, str(n), str(growth)],
-            check=True,
-            capture_output=True,
-            text=True,
-        ).stdout
-        row = json.loads(out.strip().splitlines()[-1])
-        row["load_before"], row["load_after"] = load, list(os.getloadavg())
+        row = _in_child("--jam-child", code, n, growth)
+        load = row["load_before"]
         rows.append(row)
         print(
             f"{row['code']:>18s}  N={n}  growth {growth}: {row['wall_s']:.1f} s wall, {row['cpu_s']:.1f} s CPU, "
@@ -120,16 +126,9 @@ def main() -> int:
         return 0
     rows = []
     for n in (int(float(x)) for x in args.sizes.split(",")):
-        load = list(os.getloadavg())
-        w = "none" if args.window is None else str(args.window)
-        out = subprocess.run(
-            [sys.executable, __file__, "--child", str(n), str(int(float(args.collisions))), w],
-            check=True,
-            capture_output=True,
-            text=True,
-        ).stdout
-        row = json.loads(out.strip().splitlines()[-1])
-        row["load_before"], row["load_after"] = load, list(os.getloadavg())
+        w = "none" if args.window is None else args.window
+        row = _in_child("--child", n, int(float(args.collisions)), w)
+        load = row["load_before"]
         rows.append(row)
         print(
             f"N={n:>8d}  fluid φ=0.50: {row['coll_per_cpu_s']:.3e} coll/CPU-s "
