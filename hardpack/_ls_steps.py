@@ -38,8 +38,8 @@ STEP = dict(JIT, inline="always")
 
 
 # ------------------------------------------------------------------ prefetch
-#: Calendar levels above the leaf whose sibling groups :func:`warm` prefetches: at N = 10^6 the
-#: tree has 10 levels and the upper ones stay cached.
+#: Calendar levels, the leaf's and those above it, whose sibling groups :func:`warm` prefetches:
+#: at N = 10^6 the tree has 10 levels, and the upper ones stay cached.
 WARM_LEVELS = 4
 
 
