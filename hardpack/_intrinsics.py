@@ -31,7 +31,7 @@ def cycles(typingctx):
 def prefetch(typingctx, arr, i):
     """Prefetch the cache line that holds ``arr[i, 0, ...]`` into every cache level.
 
-    ``arr`` is any numba array, ``i`` an integer index along its first axis; the index is not
+    ``arr`` is any numba array, ``i`` an integer (of any width) along its first axis; it is not
     checked and not wrapped (a prefetch of an address outside the array does not fault, but is
     useless).  Compiles to one ``prefetcht0`` on x86-64: a read hint with the highest locality
     (``llvm.prefetch(ptr, rw=0, locality=3, cache=data)``).
@@ -40,7 +40,8 @@ def prefetch(typingctx, arr, i):
     def codegen(context, builder, signature, args):
         aryty = signature.args[0]
         ary = context.make_array(aryty)(context, builder, args[0])
-        idx = [args[1]] + [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
+        first = context.cast(builder, args[1], signature.args[1], types.intp)
+        idx = [first] + [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
         shape = cgutils.unpack_tuple(builder, ary.shape)
         strides = cgutils.unpack_tuple(builder, ary.strides)
         ptr = cgutils.get_item_pointer2(context, builder, ary.data, shape, strides, aryty.layout, idx, wraparound=False)
@@ -51,4 +52,6 @@ def prefetch(typingctx, arr, i):
         builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
         return context.get_dummy_value()
 
+    if not isinstance(arr, types.Array) or not isinstance(i, types.Integer):
+        return None  # numba then reports the call's types as unsupported
     return types.void(arr, i), codegen

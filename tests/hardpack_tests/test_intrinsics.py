@@ -36,6 +36,13 @@ def test_prefetch_changes_no_value(rng):
     for k in order:  # the same summation order
         expected += a[k, 1]
     assert _prefetched_sum(a, order) == expected
+    assert _prefetched_sum(a, order.astype(np.int32)) == expected  # any integer width
+    view = a[::2, 2:]  # strided, not C-contiguous: column 1 of the view is a[::2, 3]
+    rows = order[order < view.shape[0]]
+    expected_view = 0.0
+    for k in rows:
+        expected_view += view[k, 1]
+    assert _prefetched_sum(view, rows) == expected_view
 
 
 @pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 instruction names")
