@@ -8,6 +8,8 @@ Usage::
     .venv/bin/python benchmarks/bench_relax.py --force-balance-only   # only the --long part
     .venv/bin/python benchmarks/bench_relax.py --threads       # threads 1 and 2 beside LAMMPS mpirun -np 1/2
     .venv/bin/python benchmarks/bench_relax.py --tuner         # threads=None's tuner, quiet and loaded
+    .venv/bin/python benchmarks/bench_relax.py --packing big.h5 --steps 100 -o results/relax_n1e6.json
+                                                               # relax alone on any packing file
 
 What it measures
 ----------------
@@ -58,6 +60,7 @@ import ctypes
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -673,10 +676,30 @@ def main(argv=None) -> int:
         help="threads=None's tuner beside fixed 1 and 2 threads, quiet and beside a busy process, N = 10^4 "
         "(benchmarks/results/relax_thread_tuner.json, or -o)",
     )
+    ap.add_argument(
+        "--packing",
+        type=Path,
+        default=None,
+        help="relax alone on this packing file (radii x 1.001, μ = 0 and 0.5, the process's threads), "
+        "e.g. an N = 10^6 jam; written to -o",
+    )
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--lammps-worker":
         return lammps_worker(argv[1:])
     args = ap.parse_args(argv)
+    if args.packing is not None:
+        src = read(args.packing)
+        p = Packing(src.positions, src.radii * 1.001, src.box)
+        res = {"machine_start": machine(), "packing": str(args.packing), "N": p.n, "phi": p.phi, "rows": []}
+        for mu in (0.0, 0.5):
+            row = {"mu": mu, **bench_relax(p, mu, args.steps or 100, time_step_red(p))}
+            row["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+            row["load"] = list(os.getloadavg())
+            res["rows"].append(row)
+            print(f"N={p.n} mu={mu}: {row['particle_steps_per_s']:.3g} particle-steps/CPU-s, load {row['load'][0]:.1f}")
+        res["machine_end"] = machine()
+        _write_json(res, args.output or ROOT / "benchmarks" / "results" / "relax_packing.json")
+        return 0
     if args.tuner:
         res = {"machine_start": machine(), "wait_policy_env": _wait_env()}
         res["rows"] = [bench_tuner(10000, mu) for mu in (0.0, 0.5)]
