@@ -31,7 +31,6 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hardpack._intrinsics import cycles  # noqa: F401 (re-exported to the kernel templates)
 from hardpack._numba import JIT, JIT_FAST
 
 ONE = np.uint64(1)

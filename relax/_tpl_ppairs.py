@@ -51,9 +51,10 @@ DMODE = 0
 import numpy as np  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
+from hardpack._intrinsics import cycles  # noqa: E402
 from hardpack._numba import JIT, JIT_FAST  # noqa: E402
 from relax._kernels_codegen import kernel_module  # noqa: E402
-from relax._kernels_pairs import ONE, THREE, TWO, PairScratch, cross_structure, cycles  # noqa: E402, F401 (re-exported)
+from relax._kernels_pairs import ONE, THREE, TWO, PairScratch, cross_structure  # noqa: E402, F401 (re-exported)
 
 ROT = FRIC or ROLL
 JIT_PAR = dict(JIT_FAST, parallel=True)
@@ -291,7 +292,7 @@ def block_pass(m, g, nl, law, cross, work, want_sums, tcyc):
     want_sums : bool
         Compute the virial chain (else the blocks' virial and Σ F_n stay 0).
     tcyc : (nblk,) float64
-        Time-stamp-counter ticks of each block added (:func:`relax._kernels_pairs.cycles`), by
+        Time-stamp-counter ticks of each block added (:func:`hardpack._intrinsics.cycles`), by
         which the engine balances the split; they decide nothing computed here.
     """
     x, v, w, f, tq, stiff, _, box = m

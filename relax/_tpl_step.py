@@ -27,6 +27,7 @@ import math  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
+from hardpack._intrinsics import cycles  # noqa: E402
 from hardpack._numba import JIT_FAST  # noqa: E402
 from relax._kernels_codegen import kernel_module  # noqa: E402
 from relax._kernels_fire import fire_mix  # noqa: E402
@@ -38,7 +39,6 @@ from relax._kernels_neighbors import (  # noqa: E402
     wrap_into,
     wrap_into_par,
 )
-from relax._kernels_pairs import cycles  # noqa: E402
 from relax._kernels_step import (  # noqa: E402
     NONFINITE,
     OK,
