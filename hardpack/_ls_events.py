@@ -110,10 +110,19 @@ def calendar_set(tkey, tid, lm, i, k, base):
     Branch-free: per level, the earliest of the three siblings (the node's
     own lane masked to inf by ``lm``) is found off the critical path, and the
     path's winner is compared with it once.
+
+    Returns the *runner-up*: the particle with the earliest event other than
+    ``i`` (``i`` itself if every other key is inf).  The siblings along i's
+    path cover every other leaf, so this costs one more comparison per level.
+    It is the next event's particle unless i's new event comes first, which
+    lets the event loop prefetch for the next event while it still works on
+    this one.
     """
     pos = np.uint64(base) + np.uint64(i)
     kw = k
     iw = np.int64(i)
+    kr = INF
+    ir = np.int64(i)
     while pos != _UROOT:
         g = pos & ~_U3
         lo = (pos & _U3) << _U2
@@ -130,6 +139,9 @@ def calendar_set(tkey, tid, lm, i, k, base):
         kb, ib = _pick(k2, i2, k3, i3)
         ks, isib = _pick(ka, ia, kb, ib)
         kw, iw = _pick(kw, iw, ks, isib)
+        kr, ir = _pick(kr, ir, ks, isib)
         pos = (pos >> _U2) + _U2
     tkey[ROOT] = kw
     tid[ROOT] = iw
+    return ir
+

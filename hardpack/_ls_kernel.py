@@ -27,7 +27,10 @@ trajectory untouched, so the events that others predicted with it stay valid.
 As soon as the loop knows the particles it will predict (i, and j after a
 collision), it prefetches their neighbours' rows, counters and calendar paths
 (``warm``): past the L2 cache the misses of a prediction then overlap the work
-before it instead of following one another.
+before it instead of following one another.  Once i's new event is in the
+calendar, the calendar's runner-up (the earliest particle other than i) is
+usually the next event's (81 %), and its first lines are prefetched too
+(``ahead``), so that they arrive during j's prediction.
 The hot loop calls no function that takes arrays except the calendar update
 and, on shell escapes, the cell and list helpers:
 such calls cost more than the arithmetic here, and the helpers are compiled
@@ -71,7 +74,7 @@ from collections import namedtuple
 from numba import njit
 
 from ._ls_events import ROOT, calendar_set
-from ._ls_steps import collide, next_event, shell_escape, warm
+from ._ls_steps import ahead, collide, next_event, shell_escape, warm
 from ._ls_table import EV_ESCAPE, EV_PREDICT, NCOL, allocate, finish_window, start_window  # noqa: F401
 from ._numba import JIT, JIT_HELPER
 
@@ -258,5 +261,9 @@ def event_loop(win, search, box, pt, nl, cells, cal, scr, buf):
                 ev[p, 1] = cnt[e >> sb]
             else:
                 ev[p, 0] = EV_ESCAPE
-            calendar_set(tkey, tid, cal.lm, p, t + tau, cal.base)
+            r = calendar_set(tkey, tid, cal.lm, p, t + tau, cal.base)
+            if q == 0:
+                # the runner-up owns the next event unless a new event of i or j comes first:
+                # start its loads now, so that they overlap j's prediction
+                ahead(r, pt, nl, cal)
     return status, t, ncoll, nesc, nstale, virial

@@ -44,6 +44,16 @@ WARM_LEVELS = 4
 
 
 @njit(**STEP)
+def _warm_path(p, cal):
+    """Prefetch the lowest :data:`WARM_LEVELS` sibling groups of p's calendar path."""
+    pos = np.uint64(cal.base) + np.uint64(p)
+    for _ in range(WARM_LEVELS):
+        prefetch(cal.tkey, pos)
+        prefetch(cal.tid, pos)
+        pos = (pos >> np.uint64(2)) + np.uint64(2)
+
+
+@njit(**STEP)
 def warm(p, pt, nl, cal):
     """Prefetch what predicting particle p will read: its neighbours' table rows and counters,
     and the lowest :data:`WARM_LEVELS` sibling groups of its calendar path.
@@ -59,11 +69,27 @@ def warm(p, pt, nl, cal):
         jn = np.uint64(np.uint32(nl.nb[p, k])) >> usb
         prefetch(pt.P, jn)
         prefetch(pt.cnt, jn)
-    pos = np.uint64(cal.base) + np.uint64(p)
-    for _ in range(WARM_LEVELS):
-        prefetch(cal.tkey, pos)
-        prefetch(cal.tid, pos)
-        pos = (pos >> np.uint64(2)) + np.uint64(2)
+    _warm_path(p, cal)
+
+
+@njit(**STEP)
+def ahead(r, pt, nl, cal):
+    """Prefetch what the next event reads first if it is particle r's: r's event record,
+    list count and list, table row and counter, and the lowest calendar levels of its path.
+
+    The event loop calls it with the runner-up that :func:`hardpack._ls_events.calendar_set`
+    returns when it moves i, so that the next event's first misses overlap this event's last
+    prediction.  The guess is right for 81 % of events on the φ = 0.5 fluid at N = 10^4–10^6;
+    the wrong ones are j's old event, the same collision, which is dropped right after.  A wrong
+    guess costs a few useless prefetches.  Changes no value; +6–13 % at N = 10^5–10^6
+    (docs/generator.md, "Large N").
+    """
+    prefetch(pt.ev, r)
+    prefetch(nl.nb_n, r)
+    prefetch(nl.nb, r)
+    prefetch(pt.P, r)
+    prefetch(pt.cnt, r)
+    _warm_path(r, cal)
 
 
 # ------------------------------------------------------------------ collision update

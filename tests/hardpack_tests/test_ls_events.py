@@ -62,3 +62,22 @@ def test_calendar_layout_is_compact():
         b, size = calendar_layout(n)
         assert b == base
         assert size == base + 4 * ((n + 3) // 4)
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 17, 260, 1100])
+def test_calendar_set_returns_the_runner_up(rng, n):
+    # the returned particle holds the earliest key among all others (i excluded), the key a
+    # plain minimum over the other leaves gives; on ties any particle with that key will do
+    key = rng.random(n) * 10.0
+    tkey, tid, base = new_calendar(key)
+    lm = lane_masks()
+    for step in range(2000):
+        i = int(tid[ROOT]) if step % 2 else int(rng.integers(n))
+        key[i] = rng.integers(20) * 0.5 if rng.random() < 0.3 else rng.random() * 10.0
+        r = calendar_set(tkey, tid, lm, i, key[i], base)
+        others = np.delete(key, i)
+        if n == 1:
+            assert r == i
+        else:
+            assert r != i and 0 <= r < n
+            assert key[r] == others.min()
