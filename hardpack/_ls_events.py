@@ -144,4 +144,3 @@ def calendar_set(tkey, tid, lm, i, k, base):
     tkey[ROOT] = kw
     tid[ROOT] = iw
     return ir
-
