@@ -39,7 +39,8 @@ What it measures
    median rate of each), LAMMPS (granular and legacy) under ``mpirun -np 1`` and
    ``-np 2``.  Rates are per **wall** second here (threads are about wall time); CPU
    seconds are in the JSON.  Written to ``benchmarks/results/relax_threads.json`` (``-o`` another
-   file; ``--no-lammps`` relax alone).  Every row also carries the machine's own 2-thread gain
+   file; ``--no-lammps`` relax alone; ``--packing FILE`` the same table on any packing, e.g. the
+   N = 10^6 LS jam).  Every row also carries the machine's own 2-thread gain
    in the same minutes (``ceiling``: a compute-bound ``prange`` loop with no memory traffic,
    timed on 1 and 2 threads in each round), the bound that relax's gain is judged against on a
    shared or virtual machine; ``ceiling_throughput`` is the same with independent vector
@@ -515,8 +516,11 @@ def _wait_env() -> dict:
     return {k: os.environ.get(k) for k in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
 
 
-def threads_packing(n: int) -> Packing:
-    if n == 10000:
+def threads_packing(n: int, path=None) -> Packing:
+    """The packing of the ``--threads`` table at ``n`` (radii × 1.001), or the file ``path``."""
+    if path is not None:
+        p = read(path)
+    elif n == 10000:
         from hardpack.export import read_xyzd
 
         p = read_xyzd(ROOT / "tests" / "data" / "packing-generation-n10000" / "packing.xyzd", diameter=1.0)
@@ -567,7 +571,7 @@ def _probe_text(probes: list) -> str:
     return " / ".join(f"{np.median([q[c] for q in probes]):.3f}" for c in probes[0])
 
 
-def threads_table(sizes, reps: int, lammps: bool = True) -> dict:
+def threads_table(sizes, reps: int, lammps: bool = True, path=None) -> dict:
     f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
 
     def line(row):
@@ -584,7 +588,7 @@ def threads_table(sizes, reps: int, lammps: bool = True) -> dict:
 
     rows = []
     for n in sizes:
-        p = threads_packing(n)
+        p = threads_packing(n, path)
         steps = max(100, int(2e7 / n))
 
         def timings(mu, dt_red, dt_s, p=p, steps=steps):
@@ -681,13 +685,14 @@ def main(argv=None) -> int:
         type=Path,
         default=None,
         help="relax alone on this packing file (radii x 1.001, μ = 0 and 0.5, the process's threads), "
-        "e.g. an N = 10^6 jam; written to -o",
+        "e.g. an N = 10^6 jam; written to -o.  With --threads: the threads table (and LAMMPS) on this "
+        "packing instead of --sizes",
     )
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--lammps-worker":
         return lammps_worker(argv[1:])
     args = ap.parse_args(argv)
-    if args.packing is not None:
+    if args.packing is not None and not args.threads:
         src = read(args.packing)
         p = Packing(src.positions, src.radii * 1.001, src.box)
         res = {"machine_start": machine(), "packing": str(args.packing), "N": p.n, "phi": p.phi, "rows": []}
@@ -715,7 +720,12 @@ def main(argv=None) -> int:
             "note": "rates per wall second; relax 1 and 2 threads alternate in one process; LAMMPS under "
             "mpirun -np 1 / 2; the machine is shared (see loadavg per segment)",
         }
-        res.update(threads_table([int(s) for s in args.sizes.split(",")], args.reps, lammps=not args.no_lammps))
+        if args.packing is not None:
+            res["packing"] = str(args.packing)
+            sizes = [read(args.packing).n]
+        else:
+            sizes = [int(s) for s in args.sizes.split(",")]
+        res.update(threads_table(sizes, args.reps, lammps=not args.no_lammps, path=args.packing))
         res["wait_policy_used"] = _wait_env()  # relax sets GOMP_SPINCOUNT if neither is set
         res["machine_end"] = machine()
         out = args.output or ROOT / "benchmarks" / "results" / "relax_threads.json"
