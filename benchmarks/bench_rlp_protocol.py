@@ -76,8 +76,11 @@ def _runs():
         add("pressure", f"old_P{pt:g}", 1.0, 1000, 1, {**OLD, "effects.pressure.target": pt})
     for a in (0.3, 0.9):
         add("damping", f"old_alpha{a:g}", 1.0, 1000, 1, {**OLD, "effects.local_damping.alpha": a})
-    for phi0 in (0.15, 0.38):
+    # (random sequential addition places 1000 grains up to φ ≈ 0.35, not 0.38)
+    for phi0 in (0.15, 0.35):
         add("start", f"old_phi{phi0:g}", 1.0, 1000, 1, {**OLD, "input.phi": phi0})
+    for seed in (2, 3):
+        add("start", "old_phi0.15", 1.0, 1000, seed, {**OLD, "input.phi": 0.15})
     add("stop", "old_ftol1e-2", 1.0, 1000, 1, {**OLD, "stop.force_tol": 1e-2})
     # compress-and-hold
     for I in (1e-1, 1e-2, 1e-3):
@@ -125,6 +128,12 @@ def _runs():
         add("fastknobs", f"fast_P{pt:g}", 1.0, 1000, 1, {**F, "effects.pressure.target": pt})
     for mu in (0.1, 1.0, MU_INF):
         add("decomp", "fast", mu, 1000, 1, {**F, "stop.max_steps": 5_000_000}, decompress=True)
+    # a dilute start under the default servo (issue 13: the starting φ, 2026-12-17)
+    for phi0 in (0.15, 0.05):
+        for mu in (1.0, MU_INF):
+            for seed in (1, 2, 3):
+                over = {**F, "input.phi": phi0, "stop.max_steps": 3_000_000}
+                add("dilute", f"fast_phi{phi0:g}", mu, 1000, seed, over)
     for mu in (0.1, 1.0, MU_INF):
         add(
             "preload",
