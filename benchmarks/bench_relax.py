@@ -516,10 +516,10 @@ def _wait_env() -> dict:
     return {k: os.environ.get(k) for k in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
 
 
-def threads_packing(n: int, path=None) -> Packing:
-    """The packing of the ``--threads`` table at ``n`` (radii × 1.001), or the file ``path``."""
-    if path is not None:
-        p = read(path)
+def threads_packing(n: int, given: Packing | None = None) -> Packing:
+    """The packing of the ``--threads`` table at ``n`` (radii × 1.001), or ``given`` (radii × 1.001)."""
+    if given is not None:
+        p = given
     elif n == 10000:
         from hardpack.export import read_xyzd
 
@@ -571,7 +571,7 @@ def _probe_text(probes: list) -> str:
     return " / ".join(f"{np.median([q[c] for q in probes]):.3f}" for c in probes[0])
 
 
-def threads_table(sizes, reps: int, lammps: bool = True, path=None) -> dict:
+def threads_table(sizes, reps: int, lammps: bool = True, given: Packing | None = None) -> dict:
     f = lambda d: f"{d['particle_steps_per_wall_s']:.3g}" if "particle_steps_per_wall_s" in d else "n/a"  # noqa: E731
 
     def line(row):
@@ -588,7 +588,7 @@ def threads_table(sizes, reps: int, lammps: bool = True, path=None) -> dict:
 
     rows = []
     for n in sizes:
-        p = threads_packing(n, path)
+        p = threads_packing(n, given)
         steps = max(100, int(2e7 / n))
 
         def timings(mu, dt_red, dt_s, p=p, steps=steps):
@@ -720,12 +720,11 @@ def main(argv=None) -> int:
             "note": "rates per wall second; relax 1 and 2 threads alternate in one process; LAMMPS under "
             "mpirun -np 1 / 2; the machine is shared (see loadavg per segment)",
         }
-        if args.packing is not None:
+        given = None if args.packing is None else read(args.packing)
+        if given is not None:
             res["packing"] = str(args.packing)
-            sizes = [read(args.packing).n]
-        else:
-            sizes = [int(s) for s in args.sizes.split(",")]
-        res.update(threads_table(sizes, args.reps, lammps=not args.no_lammps, path=args.packing))
+        sizes = [given.n] if given is not None else [int(s) for s in args.sizes.split(",")]
+        res.update(threads_table(sizes, args.reps, lammps=not args.no_lammps, given=given))
         res["wait_policy_used"] = _wait_env()  # relax sets GOMP_SPINCOUNT if neither is set
         res["machine_end"] = machine()
         out = args.output or ROOT / "benchmarks" / "results" / "relax_threads.json"

@@ -81,8 +81,8 @@ def ahead(r, pt, nl, cal):
     returns when it moves i, so that the next event's first misses overlap this event's last
     prediction.  The guess is right for 81 % of events on the φ = 0.5 fluid at N = 10^4–10^6;
     the wrong ones are j's old event, the same collision, which is dropped right after.  A wrong
-    guess costs a few useless prefetches.  Changes no value; +6–13 % at N = 10^5–10^6
-    (docs/generator.md, "Large N").
+    guess costs a few useless prefetches.  Changes no value; +6–23 % (median +8 % and +10 %) at
+    N = 10^5 and 10^6 in alternating runs (docs/generator.md, "Large N").
     """
     prefetch(pt.ev, r)
     prefetch(nl.nb_n, r)
