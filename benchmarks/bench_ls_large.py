@@ -89,12 +89,11 @@ def jams(n: int, growth: float) -> list:
     rows = []
     for code in ("hardpack", "spheropack"):
         row = _in_child("--jam-child", code, n, growth)
-        load = row["load_before"]
         rows.append(row)
         print(
             f"{row['code']:>18s}  N={n}  growth {growth}: {row['wall_s']:.1f} s wall, {row['cpu_s']:.1f} s CPU, "
             f"{row['collisions']:.3e} collisions ({row['coll_per_s']:.3e}/CPU-s), φ={row['phi']:.5f}, "
-            f"p={row['p']:.2e}, Z-6={row['Z_minus_6']:.3f}, peak RSS {row['peak_rss_mib']:.0f} MiB, load {load[0]:.1f}",
+            f"p={row['p']:.2e}, Z-6={row['Z_minus_6']:.3f}, peak RSS {row['peak_rss_mib']:.0f} MiB, load {row['load_before'][0]:.1f}",
             flush=True,
         )
     return rows
@@ -128,12 +127,11 @@ def main() -> int:
     for n in (int(float(x)) for x in args.sizes.split(",")):
         w = "none" if args.window is None else args.window
         row = _in_child("--child", n, int(float(args.collisions)), w)
-        load = row["load_before"]
         rows.append(row)
         print(
             f"N={n:>8d}  fluid φ=0.50: {row['coll_per_cpu_s']:.3e} coll/CPU-s "
             f"({row['collisions']} collisions), compression 0.30→0.50: {row['compression_coll_per_cpu_s']:.3e} "
-            f"coll/CPU-s, peak RSS {row['peak_rss_mib']:.0f} MiB, load {load[0]:.1f}",
+            f"coll/CPU-s, peak RSS {row['peak_rss_mib']:.0f} MiB, load {row['load_before'][0]:.1f}",
             flush=True,
         )
     base = rows[0]["coll_per_cpu_s"]
