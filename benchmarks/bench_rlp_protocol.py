@@ -175,7 +175,7 @@ def _runs():
         for seed in (1, 2, 3):
             add("confirm_new", "new", mu, 2000, seed, NEW)
             add("confirm_fast", "fast", mu, 2000, seed, {**F, "stop.max_steps": 3_000_000})
-    for mu in (0.1, 1.0):
+    for mu in (0.1, 0.3, 1.0):
         add("n10k", "new", mu, 10000, 1, NEW)
         add("n10k", "fast", mu, 10000, 1, {**F, "stop.max_steps": 3_000_000})
     add("fastknobs", "fast_rolling0.01", 1.0, 1000, 1, {**F, "effects.rolling.mu_r": 0.01})
