@@ -178,6 +178,9 @@ def _runs():
     for mu in (0.1, 0.3, 1.0):
         add("n10k", "new", mu, 10000, 1, NEW)
         add("n10k", "fast", mu, 10000, 1, {**F, "stop.max_steps": 3_000_000})
+        # the 1 MPa preload with a fast unload, the cheapest static route at N = 1000, mu = 1 (table 2)
+        over = {**F, "protocol.preload_pressure": 1e6, "stop.max_steps": 3_000_000}
+        add("n10k", "pre1e6", mu, 10000, 1, {**over, "protocol.unload_inertial_number": 1e-2})
     add("fastknobs", "fast_rolling0.01", 1.0, 1000, 1, {**F, "effects.rolling.mu_r": 0.01})
     add(
         "fastknobs",
