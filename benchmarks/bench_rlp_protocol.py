@@ -181,6 +181,9 @@ def _runs():
         # the 1 MPa preload with a fast unload, the cheapest static route at N = 1000, mu = 1 (table 2)
         over = {**F, "protocol.preload_pressure": 1e6, "stop.max_steps": 3_000_000}
         add("n10k", "pre1e6", mu, 10000, 1, {**over, "protocol.unload_inertial_number": 1e-2})
+        if mu == 0.1:  # the seed scatter of the cheapest route at low friction
+            for seed in (2, 3):
+                add("n10k", "pre1e6", mu, 10000, seed, {**over, "protocol.unload_inertial_number": 1e-2})
     add("fastknobs", "fast_rolling0.01", 1.0, 1000, 1, {**F, "effects.rolling.mu_r": 0.01})
     add(
         "fastknobs",
