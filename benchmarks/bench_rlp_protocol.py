@@ -177,6 +177,9 @@ def _runs():
             add("confirm_fast", "fast", mu, 2000, seed, {**F, "stop.max_steps": 3_000_000})
     for mu in (0.1, 0.3, 1.0):
         add("n10k", "new", mu, 10000, 1, NEW)
+        if mu == 0.3:  # the seed scatter of the 100 kPa preload where it keeps the default's phi
+            for seed in (2, 3):
+                add("n10k", "new", mu, 10000, seed, NEW)
         add("n10k", "fast", mu, 10000, 1, {**F, "stop.max_steps": 3_000_000})
         # the 1 MPa preload with a fast unload, the cheapest static route at N = 1000, mu = 1 (table 2)
         over = {**F, "protocol.preload_pressure": 1e6, "stop.max_steps": 3_000_000}
