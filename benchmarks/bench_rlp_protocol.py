@@ -175,18 +175,15 @@ def _runs():
         for seed in (1, 2, 3):
             add("confirm_new", "new", mu, 2000, seed, NEW)
             add("confirm_fast", "fast", mu, 2000, seed, {**F, "stop.max_steps": 3_000_000})
+    # the 1 MPa preload with a fast unload, the cheapest static route at N = 1000, mu = 1 (table 2)
+    PRE6 = {**F, "protocol.preload_pressure": 1e6, "protocol.unload_inertial_number": 1e-2, "stop.max_steps": 3_000_000}
     for mu in (0.1, 0.3, 1.0):
-        add("n10k", "new", mu, 10000, 1, NEW)
-        if mu == 0.3:  # the seed scatter of the 100 kPa preload where it keeps the default's phi
-            for seed in (2, 3):
-                add("n10k", "new", mu, 10000, seed, NEW)
+        # three seeds where a preload route came near the 3x goal: 1e5 at mu = 0.3, 1e6 at mu = 0.1
+        for seed in (1, 2, 3) if mu == 0.3 else (1,):
+            add("n10k", "new", mu, 10000, seed, NEW)
         add("n10k", "fast", mu, 10000, 1, {**F, "stop.max_steps": 3_000_000})
-        # the 1 MPa preload with a fast unload, the cheapest static route at N = 1000, mu = 1 (table 2)
-        over = {**F, "protocol.preload_pressure": 1e6, "stop.max_steps": 3_000_000}
-        add("n10k", "pre1e6", mu, 10000, 1, {**over, "protocol.unload_inertial_number": 1e-2})
-        if mu == 0.1:  # the seed scatter of the cheapest route at low friction
-            for seed in (2, 3):
-                add("n10k", "pre1e6", mu, 10000, seed, {**over, "protocol.unload_inertial_number": 1e-2})
+        for seed in (1, 2, 3) if mu == 0.1 else (1,):
+            add("n10k", "pre1e6", mu, 10000, seed, PRE6)
     add("fastknobs", "fast_rolling0.01", 1.0, 1000, 1, {**F, "effects.rolling.mu_r": 0.01})
     add(
         "fastknobs",
