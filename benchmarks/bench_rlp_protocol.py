@@ -178,7 +178,7 @@ def _runs():
     # the 1 MPa preload with a fast unload, the cheapest static route at N = 1000, mu = 1 (table 2)
     PRE6 = {**F, "protocol.preload_pressure": 1e6, "protocol.unload_inertial_number": 1e-2, "stop.max_steps": 3_000_000}
     for mu in (0.1, 0.3, 1.0):
-        # three seeds where a preload route came near the 3x goal: 1e5 at mu = 0.3, 1e6 at mu = 0.1
+        # three seeds where seed 1 of a preload route came near the 3x goal (1e5 at mu = 0.3: 3.6x; 1e6 at mu = 0.1: 2.2x)
         for seed in (1, 2, 3) if mu == 0.3 else (1,):
             add("n10k", "new", mu, 10000, seed, NEW)
         add("n10k", "fast", mu, 10000, 1, {**F, "stop.max_steps": 3_000_000})
