@@ -19,6 +19,7 @@ Modules, in the order the data flows:
 :mod:`.progress`           progress lines and the ETA
 :mod:`.report`             the report, from the workers' analysis rows in the index
 :mod:`.engine`             :func:`run_sweep`, which ties them together
+:mod:`.merge`              :func:`merge_sweeps`: the finished runs of several folders in one index
 :mod:`.cli`                ``coordinon sweep``
 =========================  ==================================================================
 
@@ -52,7 +53,8 @@ from .index import (
     run_path,
     write_index,
 )
-from .plan import RunSpec, expand_runs
+from .merge import MergeResult, merge_sweeps
+from .plan import RunSpec, expand_runs, select_runs
 from .runs import copy_packing, default_analyzer, execute_run, pipeline_runner
 
 __all__ = [
@@ -62,6 +64,7 @@ __all__ = [
     "INDEX_NAME",
     "KINDS",
     "LOCK_NAME",
+    "MergeResult",
     "PACKINGS_DIR",
     "PROTOCOLS",
     "SUMMARY_NAME",
@@ -76,6 +79,7 @@ __all__ = [
     "expand_runs",
     "inspect_run",
     "load_sweep",
+    "merge_sweeps",
     "mu_label",
     "parse_sweep",
     "pipeline_runner",
@@ -83,5 +87,6 @@ __all__ = [
     "resolve_runner",
     "run_path",
     "run_sweep",
+    "select_runs",
     "write_index",
 ]

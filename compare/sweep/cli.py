@@ -19,6 +19,8 @@ def _cmd_sweep(args) -> int:
     from . import load_sweep, run_sweep  # looked up when the command runs (tests replace run_sweep)
 
     config = load_sweep(args.sweep_file)
+    if args.merge:
+        return _cmd_merge(config, args)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     # SIGTERM (kill, SLURM at walltime) ends the sweep like Ctrl-C: futures cancelled, index written.
@@ -32,10 +34,12 @@ def _cmd_sweep(args) -> int:
             workers=args.workers,
             report=False if args.no_report else None,
             progress=not args.quiet,
+            only=args.only,
         )
     except KeyboardInterrupt:
         outdir = args.output if args.output is not None else config.output
         again = ["coordinon", "sweep", str(args.sweep_file)] + (["-o", str(args.output)] if args.output else [])
+        again += [x for pat in (args.only or []) for x in ("--only", pat)]
         print(
             f"coordinon sweep: interrupted; the runs finished so far are kept in {outdir} and the index is "
             f"written; continue with: {shlex.join(again + ['--resume'])}",
@@ -51,6 +55,31 @@ def _cmd_sweep(args) -> int:
         + (f"; report {result.report}" if result.report else "")
     )
     return result.exit_status
+
+
+def _cmd_merge(config, args) -> int:
+    from .merge import merge_sweeps
+
+    clash = [
+        flag
+        for flag, on in (
+            ("--only", args.only),
+            ("--resume", args.resume),
+            ("--scheduler", args.scheduler),
+            ("--workers", args.workers is not None),
+        )
+        if on
+    ]
+    if clash:
+        raise ValueError(f"--merge runs nothing, so it takes no {', '.join(clash)}; merge first, then run")
+    outdir = args.output if args.output is not None else config.output
+    result = merge_sweeps(config, outdir, args.merge, event=None if args.quiet else lambda t: print(t, file=sys.stderr))
+    print(
+        f"sweep {config.name}: merged {len(result.added)} run(s) ({len(result.copied)} with their files, "
+        f"{len(result.already)} already there) into {result.outdir}; {len(result.done)}/{len(result.rows)} "
+        f"runs finished, {len(result.pending)} pending; index {result.outdir / 'index.jsonl'}"
+    )
+    return 0
 
 
 def register(subparsers) -> None:
@@ -87,6 +116,22 @@ def register(subparsers) -> None:
         metavar="K",
         help="LocalCluster worker processes (default: [dask] workers; auto: the cores of this "
         "process's affinity / [dask] cores_per_worker)",
+    )
+    p.add_argument(
+        "--only",
+        action="append",
+        default=None,
+        metavar="PATTERN",
+        help="make only the runs whose ids match this shell pattern, e.g. 'rlp_n10000_s2_*' or '*_mu1' "
+        "(repeatable; LS packings that they read come along); the others keep their state",
+    )
+    p.add_argument(
+        "--merge",
+        nargs="+",
+        default=None,
+        metavar="SRC",
+        help="run nothing: join the finished runs of these output folders (or index files) of the same "
+        "sweep or subsets of it into the output folder, checking every run key against this sweep file",
     )
     p.add_argument("--no-report", action="store_true", help="do not draw the report at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")

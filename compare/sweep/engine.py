@@ -17,7 +17,7 @@ from pathlib import Path
 from .cluster import drive, make_client
 from .config import SweepConfig, load_sweep, resolve_runner
 from .index import INDEX_NAME, PACKINGS_DIR, SUMMARY_NAME, output_lock, prepare_rows, write_index, write_json
-from .plan import expand_runs
+from .plan import expand_runs, select_runs
 from .progress import SweepProgress
 from .report import draw_report
 from .runs import default_analyzer, runner_name
@@ -72,6 +72,7 @@ def run_sweep(
     progress: bool = True,
     stream=None,
     interval: float = 2.0,
+    only=None,
 ) -> SweepResult:
     """Run (or resume) a sweep on Dask.
 
@@ -104,6 +105,11 @@ def run_sweep(
         Progress lines (every ``interval`` s) and one line per finished or failed run.
     stream : file, optional
         Where progress goes (default ``sys.stderr``).
+    only : iterable of str, optional
+        Make only the runs whose ids match one of these shell-style patterns (and the LS
+        packings they read; :func:`~compare.sweep.plan.select_runs`).  The other runs keep their
+        files and stay pending in the index if they have none, so a long sweep can be made in
+        parts, in one folder or in several that :func:`~compare.sweep.merge.merge_sweeps` joins.
 
     Returns
     -------
@@ -114,7 +120,8 @@ def run_sweep(
     FileExistsError
         The output folder holds runs and ``resume`` is False, or another sweep holds its lock.
     ValueError
-        A finished file in the output folder was made with other settings.
+        A finished file in the output folder was made with other settings, or a pattern of
+        ``only`` matches no run.
     """
     if not isinstance(config, SweepConfig):
         config = load_sweep(config)
@@ -125,6 +132,7 @@ def run_sweep(
     if analyzer == "default":
         analyzer = default_analyzer if config.analysis else None
     specs = expand_runs(config)
+    selected = specs if only is None else select_runs(specs, only)
     outdir = Path(outdir if outdir is not None else config.output).resolve()
     (outdir / PACKINGS_DIR).mkdir(parents=True, exist_ok=True)
     prog = SweepProgress(config.name, len(specs), progress, stream, interval)
@@ -143,9 +151,14 @@ def run_sweep(
         write_json(outdir / SUMMARY_NAME, summary)
         write_index(outdir, [rows[s.id] for s in specs])
 
-        todo = [s for s in specs if rows[s.id]["status"] == "pending"]
-        reused = len(specs) - len(todo)
-        if reused:
+        todo = [s for s in selected if rows[s.id]["status"] == "pending"]
+        reused = sum(rows[s.id]["status"] != "pending" for s in specs)
+        if only is not None:
+            prog.event(
+                f"--only: {len(selected)} of {len(specs)} runs selected, {len(todo)} of them to do; "
+                "the others are left as they are"
+            )
+        elif reused:
             prog.event(f"{reused} of {len(specs)} runs already finished; {len(todo)} to do")
         if todo:
             if client is not None:

@@ -184,3 +184,47 @@ def expand_runs(config: SweepConfig) -> list[RunSpec]:
                         )
                     )
     return runs
+
+
+def select_runs(specs: list[RunSpec], patterns) -> list[RunSpec]:
+    """The runs whose ids match any of ``patterns``, with the runs they depend on, in plan order.
+
+    Parameters
+    ----------
+    specs : list of RunSpec
+        The sweep's runs (:func:`expand_runs`).
+    patterns : iterable of str
+        Shell-style patterns (:mod:`fnmatch`, case-sensitive) over run ids, e.g.
+        ``rlp_n10000_s2_*`` or ``*_mu1``.  A selected RCP run brings its LS packing along.
+
+    Returns
+    -------
+    list of RunSpec
+        A sub-list of ``specs`` (same order, dependencies first).
+
+    Raises
+    ------
+    ValueError
+        A pattern matches no run of the sweep (the message lists some ids).
+    """
+    import fnmatch
+
+    patterns = list(patterns)
+    by_id = {s.id: s for s in specs}
+    chosen: set[str] = set()
+    for pat in patterns:
+        hits = [s.id for s in specs if fnmatch.fnmatchcase(s.id, pat)]
+        if not hits:
+            some = ", ".join(s.id for s in specs[:3]) + (", ..." if len(specs) > 3 else "")
+            raise ValueError(
+                f"--only {pat!r}: no run of this sweep has a matching id (its ids look like {some}); "
+                "patterns use * and ? over the whole id"
+            )
+        chosen.update(hits)
+    stack = list(chosen)
+    while stack:  # the runs a chosen run reads (LS packings of RCP runs)
+        for dep in by_id[stack.pop()].depends:
+            if dep not in chosen:
+                chosen.add(dep)
+                stack.append(dep)
+    return [s for s in specs if s.id in chosen]

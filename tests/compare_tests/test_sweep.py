@@ -512,3 +512,107 @@ def test_pipeline_run_continues_from_its_checkpoint_bit_for_bit(tmp_path):
         fresh = _run_with_checkpoint(pipeline_runner, full, tmp_path)
     assert Path(str(damaged) + ".stale").read_bytes() == b"not a checkpoint"
     assert_allclose(fresh.positions, straight.positions, rtol=0, atol=0)
+
+
+def test_only_makes_the_selected_runs_and_their_ls_packings(tmp_path, client):
+    """--only: the matching runs and the LS packing they read; every other run stays pending."""
+    from compare.sweep.plan import select_runs
+
+    cfg = config()
+    specs = expand_runs(cfg)
+    assert [s.id for s in select_runs(specs, ["rcp_n20_s2_mu0.1"])] == ["ls_n20_s2", "rcp_n20_s2_mu0.1"]
+    with pytest.raises(ValueError, match=r"--only 'rlp_n20_s9_\*': no run of this sweep"):
+        select_runs(specs, ["rlp_n20_s9_*"])
+    res = sweep(cfg, tmp_path, client, only=["rcp_n20_s1_*", "*_s2_muinf"])
+    made = {r["id"] for r in res.rows if r["status"] == "done"}
+    assert made == {"ls_n20_s1", "rcp_n20_s1_mu0", "rcp_n20_s1_mu0.1", "rcp_n20_s1_muinf"} | {
+        "ls_n20_s2",
+        "rcp_n20_s2_muinf",
+        "rlp_n20_s2_muinf",
+    }
+    assert res.exit_status == 0
+    assert all(r["status"] == "pending" for r in read_index(tmp_path) if r["id"] not in made)
+    assert sorted(p.stem for p in (tmp_path / "packings").glob("*.h5")) == sorted(made)
+    # the rest, later, into the same folder: the finished runs are not made again
+    res = sweep(cfg, tmp_path, client, resume=True)
+    assert res.exit_status == 0 and {r["id"] for r in res.rows if r["resumed"]} == made
+
+
+def _subset(seeds, mu):
+    text = SWEEP.format(relax="", generator="", retries=0)
+    text = text.replace("seeds = [1, 2]", f"seeds = {seeds}").replace('mu = [0, 0.1, "inf"]', f"mu = {mu}")
+    return parse_sweep(text)
+
+
+def test_merge_joins_subset_sweeps_into_the_full_one(tmp_path, client, capsys):
+    """Subset files give the full sweep's keys; their runs merge into one index, checked against its plan."""
+    from compare.sweep.merge import merge_sweeps
+
+    full = config()
+    parts = {"a": _subset([1], '[0, 0.1, "inf"]'), "b": _subset([2], "[0.1]"), "c": _subset([2], '[0, "inf"]')}
+    keys = {s.id: s.key for s in expand_runs(full)}
+    for name, cfg in parts.items():
+        assert all(keys[s.id] == s.key for s in expand_runs(cfg)), name  # a key does not depend on the file
+        assert sweep(cfg, tmp_path / name, client).exit_status == 0
+    dest = tmp_path / "all"
+    res = merge_sweeps(full, dest, [tmp_path / "a", tmp_path / "b" / "index.jsonl"])
+    assert len(res.rows) == 14 and len(res.done) == 2 + 6 + 2 and not res.already
+    assert sorted(res.copied) == sorted(res.added)
+    assert {r["id"] for r in res.pending} == {
+        "rcp_n20_s2_mu0",
+        "rcp_n20_s2_muinf",
+        "rlp_n20_s2_mu0",
+        "rlp_n20_s2_muinf",
+    }
+    src = {r["id"]: r for name in "ab" for r in read_index(tmp_path / name)}
+    for r in read_index(dest):
+        if r["status"] == "done":
+            assert r["key"] == keys[r["id"]] and r["analysis"] == src[r["id"]]["analysis"]
+            assert hardpack.read(dest / r["path"]).info["sweep_key"] == keys[r["id"]]
+    assert "| 20 | RLP | 0.1 | 2 (2) |" in (dest / "summary.md").read_text()
+    # c holds ls_n20_s2 as b does (same key, same bits): counted as already there, not as a conflict
+    res = merge_sweeps(full, dest, [tmp_path / "c"])
+    assert res.already == ["ls_n20_s2"] and len(res.done) == 14 and not res.pending
+    assert [m["added"] for m in json.loads((dest / "sweep.json").read_text())["merges"]][1] == res.added
+    # an index kept without its packings keeps its rows (as on docs/paper-sweep-n10000/)
+    for p in (dest / "packings").glob("*.h5"):
+        p.unlink()
+    res = merge_sweeps(full, dest, [])
+    assert len(res.done) == 14 and not res.added
+    # from the command line: the same, nothing to add
+    from hardpack.cli import main
+
+    path = tmp_path / "full.toml"
+    path.write_text(SWEEP.format(relax="", generator="", retries=0))
+    assert main(["sweep", str(path), "-o", str(dest), "--merge", str(tmp_path / "a"), "-q"]) == 0
+    assert "7 already there) into" in capsys.readouterr().out
+    assert main(["sweep", str(path), "-o", str(dest), "--merge", str(tmp_path / "a"), "--only", "*"]) == 2
+    assert "--merge runs nothing, so it takes no --only" in capsys.readouterr().err
+
+
+def test_merge_refuses_rows_that_are_not_this_sweeps(tmp_path, client):
+    from compare.sweep.merge import merge_sweeps
+
+    full = config()
+    sweep(_subset([1], "[0.1]"), tmp_path / "a", client)
+    rows = read_index(tmp_path / "a")
+
+    def source(name, edit):
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "index.jsonl").write_text("".join(json.dumps(edit(dict(r))) + "\n" for r in rows))
+        return folder
+
+    other_key = source("key", lambda r: dict(r, key="0123456789abcdef") if r["kind"] == "rlp" else r)
+    with pytest.raises(ValueError, match=r"rlp_n20_s1_mu0.1 was made with other settings .*key 0123456789abcdef"):
+        merge_sweeps(full, tmp_path / "d1", [other_key])
+    other_run = source("run", lambda r: dict(r, id=r["id"].replace("n20", "n30")))
+    with pytest.raises(ValueError, match=r"run 'ls_n30_s1' is not a run of sweep 'test'"):
+        merge_sweeps(full, tmp_path / "d2", [other_run])
+    other_phi = source("phi", lambda r: dict(r, analysis=dict(r["analysis"], phi=0.5)) if r["kind"] == "rlp" else r)
+    with pytest.raises(ValueError, match=r"rlp_n20_s1_mu0.1 has the plan's key but another result"):
+        merge_sweeps(full, tmp_path / "d3", [tmp_path / "a", other_phi])
+    with pytest.raises(FileNotFoundError, match="no index.jsonl there"):
+        merge_sweeps(full, tmp_path / "d4", [tmp_path / "nowhere"])
+    # a refused merge wrote no index
+    assert not (tmp_path / "d3" / "index.jsonl").exists()
