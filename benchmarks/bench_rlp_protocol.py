@@ -108,6 +108,16 @@ def _runs():
                 {**SCH, "protocol.compression": "hold", BG + "translational": g, BG + "rotational": g},
             )
     add("damp", "sched_alpha0.9", 1.0, 1000, 1, {**SCH, "effects.local_damping.alpha": 0.9})
+    # the two loosest runs of table 2, stopped at their caps while still creeping, run to the end:
+    # are they static below the experiments' 0.556, and at what cost? (2026-12-22)
+    add(
+        "to_the_end",
+        "sched_bg100000_long",
+        1.0,
+        1000,
+        1,
+        {**SCH, BG + "translational": 1e5, BG + "rotational": 1e5, "stop.max_steps": 10_000_000},
+    )
     # fast servo throughout, lower target pressures
     for I in (1e-2, 3e-2):
         for pt in (1e3, 1e2):
@@ -126,6 +136,14 @@ def _runs():
             add("fastknobs", f"fast_alpha{a:g}", mu, 1000, 1, {**F, "effects.local_damping.alpha": a})
     for pt in (1e5, 1e6):
         add("fastknobs", f"fast_P{pt:g}", 1.0, 1000, 1, {**F, "effects.pressure.target": pt})
+    add(
+        "to_the_end",
+        "fast_alpha0.9_long",
+        1.0,
+        1000,
+        1,
+        {**F, "effects.local_damping.alpha": 0.9, "stop.max_steps": 10_000_000},
+    )
     for mu in (0.1, 1.0, MU_INF):
         add("decomp", "fast", mu, 1000, 1, {**F, "stop.max_steps": 5_000_000}, decompress=True)
     # a dilute start under the default servo (issue 13: the starting φ, 2026-12-17)
