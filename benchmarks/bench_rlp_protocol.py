@@ -118,6 +118,26 @@ def _runs():
         1,
         {**SCH, BG + "translational": 1e5, BG + "rotational": 1e5, "stop.max_steps": 10_000_000},
     )
+
+    # background damping to the end was static at 0.5587 (seed 1): a viscous fluid around the grains
+    # (F = -gamma m v; 1e5 /s is Stokes drag in a 0.14 Pa s liquid for these 50 um glass beads).
+    # Seeds, mu = inf, a 10x stronger drag, and the default servo instead of the schedule (2026-12-22)
+    def viscous(g, base=SCH):
+        return {**base, BG + "translational": g, BG + "rotational": g, "stop.max_steps": 10_000_000}
+
+    for seed in (2, 3):
+        add("viscous", "sched_bg100000_long", 1.0, 1000, seed, viscous(1e5))
+    for seed in (1, 2, 3):
+        add("viscous", "sched_bg100000_long", MU_INF, 1000, seed, viscous(1e5))
+    add("viscous", "sched_bg1000000_long", 1.0, 1000, 1, viscous(1e6))
+    add(
+        "viscous",
+        "fast_bg100000_long",
+        1.0,
+        1000,
+        1,
+        viscous(1e5, {**OLD, "effects.pressure.max_inertial_number": 1e-2}),
+    )
     # fast servo throughout, lower target pressures
     for I in (1e-2, 3e-2):
         for pt in (1e3, 1e2):
