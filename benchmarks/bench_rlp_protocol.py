@@ -130,6 +130,10 @@ def _runs():
     for seed in (1, 2, 3):
         add("viscous", "sched_bg100000_long", MU_INF, 1000, seed, viscous(1e5))
     add("viscous", "sched_bg1000000_long", 1.0, 1000, 1, viscous(1e6))
+    # N = 2000, where the default's three seeds agree to 0.0001 at mu = 1 (section 4)
+    for mu in (1.0, MU_INF):
+        for seed in (1, 2, 3):
+            add("viscous_n2000", "sched_bg100000_long", mu, 2000, seed, viscous(1e5))
     add(
         "viscous",
         "fast_bg100000_long",
