@@ -154,6 +154,9 @@ def run_sweep(
         todo = [s for s in selected if rows[s.id]["status"] == "pending"]
         reused = sum(rows[s.id]["status"] != "pending" for s in specs)
         if only is not None:
+            # progress counts the selected runs and the finished ones, not the runs left for later
+            chosen = {s.id for s in selected}
+            prog.total = len(specs) - sum(s.id not in chosen and rows[s.id]["status"] == "pending" for s in specs)
             prog.event(
                 f"--only: {len(selected)} of {len(specs)} runs selected, {len(todo)} of them to do; "
                 "the others are left as they are"

@@ -523,7 +523,10 @@ def test_only_makes_the_selected_runs_and_their_ls_packings(tmp_path, client):
     assert [s.id for s in select_runs(specs, ["rcp_n20_s2_mu0.1"])] == ["ls_n20_s2", "rcp_n20_s2_mu0.1"]
     with pytest.raises(ValueError, match=r"--only 'rlp_n20_s9_\*': no run of this sweep"):
         select_runs(specs, ["rlp_n20_s9_*"])
-    res = sweep(cfg, tmp_path, client, only=["rcp_n20_s1_*", "*_s2_muinf"])
+    stream = io.StringIO()
+    res = sweep(cfg, tmp_path, client, only=["rcp_n20_s1_*", "*_s2_muinf"], stream=stream)
+    assert "--only: 7 of 14 runs selected, 7 of them to do" in stream.getvalue()
+    assert re.findall(r"(\d+)/(\d+) done", stream.getvalue())[-1] == ("7", "7")  # not 7/14: the rest is for later
     made = {r["id"] for r in res.rows if r["status"] == "done"}
     assert made == {"ls_n20_s1", "rcp_n20_s1_mu0", "rcp_n20_s1_mu0.1", "rcp_n20_s1_muinf"} | {
         "ls_n20_s2",
