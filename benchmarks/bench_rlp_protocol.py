@@ -134,6 +134,8 @@ def _runs():
     for mu in (1.0, MU_INF):
         for seed in (1, 2, 3):
             add("viscous_n2000", "sched_bg100000_long", mu, 2000, seed, viscous(1e5))
+    # and the paper's N, beside the sweep's default run (paper-n10000, rlp_n10000_s1_mu1: 0.5731, 1.24 M steps)
+    add("viscous_n10k", "sched_bg100000_long", 1.0, 10000, 1, viscous(1e5))
     add(
         "viscous",
         "fast_bg100000_long",
