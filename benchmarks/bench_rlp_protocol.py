@@ -134,6 +134,16 @@ def _runs():
     for mu in (1.0, MU_INF):
         for seed in (1, 2, 3):
             add("viscous_n2000", "sched_bg100000_long", mu, 2000, seed, viscous(1e5))
+    # the default servo (I = 1e-2 throughout) in the same fluid: seed 1 at N = 1000 gave 0.5581 in 763 400 steps
+    for seed in (1, 2, 3):
+        add(
+            "viscous_fast_n2000",
+            "fast_bg100000_long",
+            1.0,
+            2000,
+            seed,
+            viscous(1e5, {**OLD, "effects.pressure.max_inertial_number": 1e-2}),
+        )
     # and the paper's N, beside the sweep's default run (paper-n10000, rlp_n10000_s1_mu1: 0.5731, 1.24 M steps)
     add("viscous_n10k", "sched_bg100000_long", 1.0, 10000, 1, viscous(1e5))
     add(
