@@ -19,6 +19,8 @@ def _cmd_sweep(args) -> int:
     from . import load_sweep, run_sweep  # looked up when the command runs (tests replace run_sweep)
 
     config = load_sweep(args.sweep_file)
+    if args.index_only and not args.merge:
+        raise ValueError("--index-only goes with --merge (it says not to copy the merged runs' packing files)")
     if args.merge:
         return _cmd_merge(config, args)
     if args.workers is not None and args.workers < 1:
@@ -73,7 +75,13 @@ def _cmd_merge(config, args) -> int:
     if clash:
         raise ValueError(f"--merge runs nothing, so it takes no {', '.join(clash)}; merge first, then run")
     outdir = args.output if args.output is not None else config.output
-    result = merge_sweeps(config, outdir, args.merge, event=None if args.quiet else lambda t: print(t, file=sys.stderr))
+    result = merge_sweeps(
+        config,
+        outdir,
+        args.merge,
+        copy_files=not args.index_only,
+        event=None if args.quiet else lambda t: print(t, file=sys.stderr),
+    )
     print(
         f"sweep {config.name}: merged {len(result.added)} run(s) ({len(result.copied)} with their files, "
         f"{len(result.already)} already there) into {result.outdir}; {len(result.done)}/{len(result.rows)} "
@@ -132,6 +140,11 @@ def register(subparsers) -> None:
         metavar="SRC",
         help="run nothing: join the finished runs of these output folders (or index files) of the same "
         "sweep or subsets of it into the output folder, checking every run key against this sweep file",
+    )
+    p.add_argument(
+        "--index-only",
+        action="store_true",
+        help="with --merge: join the index rows, do not copy packing files (an index kept without its packings)",
     )
     p.add_argument("--no-report", action="store_true", help="do not draw the report at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")

@@ -28,7 +28,6 @@ from pathlib import Path
 from .config import SweepConfig, load_sweep
 from .index import (
     INDEX_NAME,
-    PACKINGS_DIR,
     SUMMARY_NAME,
     inspect_run,
     output_lock,
@@ -139,7 +138,7 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
     specs = expand_runs(config)
     by_id = {s.id: s for s in specs}
     outdir = Path(outdir).resolve()
-    (outdir / PACKINGS_DIR).mkdir(parents=True, exist_ok=True)
+    outdir.mkdir(parents=True, exist_ok=True)
     added, copied, already = [], [], []
 
     def check(row: dict, where) -> None:
@@ -192,6 +191,7 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
                 if copy_files and src_file.is_file() and inspect_run(src_file, spec)[0] == "done":
                     from hardpack.atomic import atomic_path
 
+                    dest_file.parent.mkdir(exist_ok=True)
                     with atomic_path(dest_file) as tmp:
                         shutil.copyfile(src_file, tmp)
                     copied.append(spec.id)

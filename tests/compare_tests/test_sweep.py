@@ -589,6 +589,13 @@ def test_merge_joins_subset_sweeps_into_the_full_one(tmp_path, client, capsys):
     path.write_text(SWEEP.format(relax="", generator="", retries=0))
     assert main(["sweep", str(path), "-o", str(dest), "--merge", str(tmp_path / "a"), "-q"]) == 0
     assert "7 already there) into" in capsys.readouterr().out
+    # --index-only: the rows, not the files (a folder that keeps only its index)
+    rows_only = tmp_path / "rows-only"
+    assert main(["sweep", str(path), "-o", str(rows_only), "--merge", str(tmp_path / "a"), "--index-only", "-q"]) == 0
+    assert len([r for r in read_index(rows_only) if r["status"] == "done"]) == 7
+    assert not (rows_only / "packings").exists()
+    assert main(["sweep", str(path), "-o", str(rows_only), "--index-only"]) == 2
+    assert "--index-only goes with --merge" in capsys.readouterr().err
     assert main(["sweep", str(path), "-o", str(dest), "--merge", str(tmp_path / "a"), "--only", "*"]) == 2
     assert "--merge runs nothing, so it takes no --only" in capsys.readouterr().err
 
