@@ -144,8 +144,6 @@ def _runs():
             seed,
             viscous(1e5, {**OLD, "effects.pressure.max_inertial_number": 1e-2}),
         )
-    # and the paper's N, beside the sweep's default run (paper-n10000, rlp_n10000_s1_mu1: 0.5731, 1.24 M steps)
-    add("viscous_n10k", "sched_bg100000_long", 1.0, 10000, 1, viscous(1e5))
     add(
         "viscous",
         "fast_bg100000_long",
