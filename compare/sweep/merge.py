@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import datetime as _dt
 import json
-import math
 import shutil
 from pathlib import Path
 
@@ -38,6 +37,8 @@ from .index import (
     write_json,
 )
 from .plan import expand_runs
+from .summary import read_index as read_index_file
+from .summary import write_summary
 
 FINISHED = ("done", "unconverged")
 
@@ -84,20 +85,14 @@ def _source_index(source: Path) -> tuple[Path, list[dict]]:
         raise FileNotFoundError(
             f"merge source {source}: no {INDEX_NAME} there; give a sweep's output folder or its index file"
         )
-    with open(path, encoding="utf-8") as fh:
-        return folder, [json.loads(line) for line in fh if line.strip()]
+    return folder, read_index_file(path)
 
 
 def _same_result(a: dict, b: dict) -> bool:
-    """Whether two finished rows of one key report the same packing (φ and Z of the analysis)."""
+    """Whether two finished rows of one key report the same packing (φ and Z of the analysis;
+    the index holds no NaN, :func:`~compare.sweep.index.json_clean` writes it as null)."""
     x, y = a.get("analysis") or {}, b.get("analysis") or {}
-    for k in ("phi", "Z"):
-        u, v = x.get(k), y.get(k)
-        if u is None or v is None:
-            continue
-        if not (u == v or (isinstance(u, float) and isinstance(v, float) and math.isnan(u) and math.isnan(v))):
-            return False
-    return True
+    return all(x.get(k) is None or y.get(k) is None or x[k] == y[k] for k in ("phi", "Z"))
 
 
 def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool = True, event=None) -> MergeResult:
@@ -220,7 +215,5 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
             }
         )
         write_json(summary_path, summary)
-        from .summary import write_summary
-
         write_summary(outdir, ordered)
     return MergeResult(outdir=outdir, rows=ordered, added=added, copied=copied, already=already)
