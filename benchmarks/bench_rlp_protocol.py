@@ -135,23 +135,14 @@ def _runs():
         for seed in (1, 2, 3):
             add("viscous_n2000", "sched_bg100000_long", mu, 2000, seed, viscous(1e5))
     # the default servo (I = 1e-2 throughout) in the same fluid: seed 1 at N = 1000 gave 0.5581 in 763 400 steps
+    FAST = {**OLD, "effects.pressure.max_inertial_number": 1e-2}  # the default servo (scenes/rlp-line.toml)
     for seed in (1, 2, 3):
-        add(
-            "viscous_fast_n2000",
-            "fast_bg100000_long",
-            1.0,
-            2000,
-            seed,
-            viscous(1e5, {**OLD, "effects.pressure.max_inertial_number": 1e-2}),
-        )
-    add(
-        "viscous",
-        "fast_bg100000_long",
-        1.0,
-        1000,
-        1,
-        viscous(1e5, {**OLD, "effects.pressure.max_inertial_number": 1e-2}),
-    )
+        add("viscous_fast_n2000", "fast_bg100000_long", 1.0, 2000, seed, viscous(1e5, FAST))
+    add("viscous", "fast_bg100000_long", 1.0, 1000, 1, viscous(1e5, FAST))
+    # it was 0.005 looser than the default at N = 2000, mu = 1 (two seeds): mu = inf, and a 3x stronger drag
+    for seed in (1, 2):
+        add("viscous_fast_n2000_more", "fast_bg100000_long", MU_INF, 2000, seed, viscous(1e5, FAST))
+    add("viscous_fast_n2000_more", "fast_bg300000_long", 1.0, 2000, 1, viscous(3e5, FAST))
     # fast servo throughout, lower target pressures
     for I in (1e-2, 3e-2):
         for pt in (1e3, 1e2):
