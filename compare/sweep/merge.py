@@ -130,6 +130,7 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
     if not isinstance(config, SweepConfig):
         config = load_sweep(config)
     note = event if event is not None else (lambda text: None)
+    sources = list(sources)  # read twice: merged, then listed in sweep.json
     specs = expand_runs(config)
     by_id = {s.id: s for s in specs}
     outdir = Path(outdir).resolve()
@@ -181,7 +182,7 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
                         )
                     already.append(spec.id)
                     continue
-                src_file = folder / str(row.get("path") or run_path(folder, spec).relative_to(folder))
+                src_file = folder / row["path"] if row.get("path") else run_path(folder, spec)
                 dest_file = run_path(outdir, spec)
                 if copy_files and src_file.is_file() and inspect_run(src_file, spec)[0] == "done":
                     from hardpack.atomic import atomic_path
