@@ -108,23 +108,17 @@ def _runs():
                 {**SCH, "protocol.compression": "hold", BG + "translational": g, BG + "rotational": g},
             )
     add("damp", "sched_alpha0.9", 1.0, 1000, 1, {**SCH, "effects.local_damping.alpha": 0.9})
+
     # the two loosest runs of table 2, stopped at their caps while still creeping, run to the end:
     # are they static below the experiments' 0.556, and at what cost? (2026-12-22)
-    add(
-        "to_the_end",
-        "sched_bg100000_long",
-        1.0,
-        1000,
-        1,
-        {**SCH, BG + "translational": 1e5, BG + "rotational": 1e5, "stop.max_steps": 10_000_000},
-    )
+    def viscous(g, base=SCH):
+        return {**base, BG + "translational": g, BG + "rotational": g, "stop.max_steps": 10_000_000}
+
+    add("to_the_end", "sched_bg100000_long", 1.0, 1000, 1, viscous(1e5))
 
     # background damping to the end was static at 0.5587 (seed 1): a viscous fluid around the grains
     # (F = -gamma m v; 1e5 /s is Stokes drag in a 0.14 Pa s liquid for these 50 um glass beads).
     # Seeds, mu = inf, a 10x stronger drag, and the default servo instead of the schedule (2026-12-22)
-    def viscous(g, base=SCH):
-        return {**base, BG + "translational": g, BG + "rotational": g, "stop.max_steps": 10_000_000}
-
     for seed in (2, 3):
         add("viscous", "sched_bg100000_long", 1.0, 1000, seed, viscous(1e5))
     for seed in (1, 2, 3):
