@@ -137,6 +137,13 @@ def _runs():
     for seed in (1, 2):
         add("viscous_fast_n2000_more", "fast_bg100000_long", MU_INF, 2000, seed, viscous(1e5, FAST))
     add("viscous_fast_n2000_more", "fast_bg300000_long", 1.0, 2000, 1, viscous(3e5, FAST))
+    # a weaker drag (3e4 /s: a 0.04 Pa s liquid), and Stokes' rotational drag with the 1e5 /s one:
+    # T = -8 pi eta a^3 omega against F = -6 pi eta a v, i.e. gamma_r = 10/3 gamma for a solid sphere
+    # (I = 2/5 m a^2); the rows above damp the spins at gamma (2026-12-22)
+    for seed in (1, 2, 3):
+        add("viscous_fast_n2000_weak", "fast_bg30000_long", 1.0, 2000, seed, viscous(3e4, FAST))
+        stokes = {**viscous(1e5, FAST), BG + "rotational": 1e5 * 10 / 3}
+        add("viscous_fast_n2000_stokes", "fast_bg100000_stokes_long", 1.0, 2000, seed, stokes)
     # fast servo throughout, lower target pressures
     for I in (1e-2, 3e-2):
         for pt in (1e3, 1e2):
