@@ -23,6 +23,8 @@ def _cmd_sweep(args) -> int:
         raise ValueError("--index-only goes with --merge (it says not to copy the merged runs' packing files)")
     if args.merge:
         return _cmd_merge(config, args)
+    if args.estimate:
+        return _cmd_estimate(config, args)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     # SIGTERM (kill, SLURM at walltime) ends the sweep like Ctrl-C: futures cancelled, index written.
@@ -37,6 +39,8 @@ def _cmd_sweep(args) -> int:
             report=False if args.no_report else None,
             progress=not args.quiet,
             only=args.only,
+            order=args.order,
+            costs=args.costs,
         )
     except KeyboardInterrupt:
         outdir = args.output if args.output is not None else config.output
@@ -59,6 +63,37 @@ def _cmd_sweep(args) -> int:
     return result.exit_status
 
 
+def _cmd_estimate(config, args) -> int:
+    from .plan import expand_runs
+    from .schedule import estimate_table, format_table, read_costs, run_costs
+
+    clash = [flag for flag, on in (("--only", args.only), ("--resume", args.resume)) if on]
+    if clash:
+        raise ValueError(f"--estimate runs nothing, so it takes no {', '.join(clash)}")
+    source = args.costs or config.dask.get("costs") or None
+    if source is None:
+        raise ValueError(
+            "--estimate needs the runs' wall times: give --costs with an earlier sweep's output folder or "
+            "index.jsonl (this sweep's, or a similar one's), e.g. --costs docs/paper-sweep-n10000/index.jsonl"
+        )
+    specs = expand_runs(config)
+    rows = read_costs(source)
+    cost = run_costs(specs, rows)
+    exact = sum(s.id in {r["id"] for r in rows} for s in specs)
+    unknown = [s.id for s in specs if cost[s.id] is None]
+    workers = [args.workers] if args.workers else [1, 2, 4, 8, 16, 32, 64]
+    if any(w < 1 for w in workers):
+        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    print(
+        f"sweep {config.name}: {len(specs)} runs; wall times from {source}: {exact} by run id, "
+        f"{len(specs) - exact - len(unknown)} from other seeds or N, {len(unknown)} unknown"
+        + (" (taken as the longest known)" if unknown else "")
+        + "; workers of that machine's speed, one run each"
+    )
+    print(format_table(estimate_table(specs, cost, workers)))
+    return 0
+
+
 def _cmd_merge(config, args) -> int:
     from .merge import merge_sweeps
 
@@ -69,6 +104,9 @@ def _cmd_merge(config, args) -> int:
             ("--resume", args.resume),
             ("--scheduler", args.scheduler),
             ("--workers", args.workers is not None),
+            ("--estimate", args.estimate),
+            ("--order", args.order),
+            ("--costs", args.costs),
         )
         if on
     ]
@@ -145,6 +183,26 @@ def register(subparsers) -> None:
         "--index-only",
         action="store_true",
         help="with --merge: join the index rows, do not copy packing files (an index kept without its packings)",
+    )
+    p.add_argument(
+        "--order",
+        choices=("plan", "longest"),
+        default=None,
+        help="which ready run a free worker takes first: the plan's order (default: [dask] order, else plan) "
+        "or the longest path first, by the wall times of --costs; results do not depend on it",
+    )
+    p.add_argument(
+        "--costs",
+        default=None,
+        metavar="INDEX",
+        help="an earlier sweep's output folder or index.jsonl whose wall times rank the runs for --order longest "
+        "and --estimate (default: [dask] costs)",
+    )
+    p.add_argument(
+        "--estimate",
+        action="store_true",
+        help="run nothing: print how long the sweep takes on 1-64 workers (or --workers K), in the plan's "
+        "order and longest first, from the wall times of --costs",
     )
     p.add_argument("--no-report", action="store_true", help="do not draw the report at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")

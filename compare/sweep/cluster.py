@@ -104,7 +104,7 @@ def make_client(config: SweepConfig, scheduler: str | None, workers: int | None)
                 os.environ[k] = v
 
 
-def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> None:
+def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank=None) -> None:
     """Submit the runs to Dask and collect them, with progress, until all have ended.
 
     A run is submitted once the runs it depends on have finished (the client
@@ -113,7 +113,8 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
     plan's order (LS packings, then N, seed, line, μ; :func:`compare.sweep.plan.expand_runs`):
     each task's Dask ``priority`` is its rank from the end, because without it the scheduler
     started the *last* submitted runs first (seed 3's μ = ∞ RLP runs, the longest, on the
-    paper-n10000 sweep), so that hours passed before a single line had a point.
+    paper-n10000 sweep), so that hours passed before a single line had a point. ``rank`` (run id
+    -> priority, :func:`compare.sweep.schedule.priorities`) replaces that order, e.g. longest first.
     """
     from distributed import wait
 
@@ -122,8 +123,10 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog) -> 
     paths = {x.id: str(run_path(outdir, x)) for x in specs}
     todo_ids = {x.id for x in todo}
     ended: dict[str, str] = {}  # id -> "finished" / "error" / ..., for runs of this invocation
-    waiting = list(todo)  # not submitted yet
-    rank = {x.id: len(todo) - k for k, x in enumerate(todo)}  # Dask: a higher priority runs first
+    if rank is None:  # Dask: a higher priority runs first
+        rank = {x.id: len(todo) - k for k, x in enumerate(todo)}
+    # not submitted yet, highest priority first: an idle worker takes a task as it arrives
+    waiting = sorted(todo, key=lambda x: -rank[x.id])
     pending: set = set()
     by_key: dict = {}
     n_workers = len(client.scheduler_info().get("workers", {})) or 1

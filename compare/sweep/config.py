@@ -65,6 +65,8 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "allowed_failures": ("integer >= 0", 3),
         "scheduler": ('string "tcp://host:port" or ""', ""),
         "memory_limit": ('string like "4GiB" or "auto"', "auto"),
+        "order": ('string "plan" or "longest"', "plan"),
+        "costs": ('string (an earlier sweep\'s index or folder, relative to the sweep file) or ""', ""),
     },
 }
 _REQUIRED = {("sweep", "n"), ("sweep", "seeds"), ("sweep", "mu")}
@@ -451,6 +453,33 @@ def parse_sweep(text: str, path: str | Path | None = None, *, check_targets: boo
     sched = dask_cfg["scheduler"]
     if sched and not re.match(r"^[a-z+]+://", sched):
         raise _err(label, text, "dask", "scheduler", f'expected an address like "tcp://host:8786", got {sched!r}')
+    if dask_cfg["order"] not in ("plan", "longest"):
+        raise _err(
+            label,
+            text,
+            "dask",
+            "order",
+            f'expected "plan" (the plan\'s order) or "longest" (longest path first, with [dask] costs), '
+            f"got {dask_cfg['order']!r}",
+        )
+    if dask_cfg["costs"]:
+        dask_cfg["costs"] = str((base / dask_cfg["costs"]).resolve())
+        if check_targets and not Path(dask_cfg["costs"]).exists():
+            raise _err(
+                label,
+                text,
+                "dask",
+                "costs",
+                f"{dask_cfg['costs']!r} does not exist; give an earlier sweep's output folder or index.jsonl",
+            )
+    elif dask_cfg["order"] == "longest":
+        raise _err(
+            label,
+            text,
+            "dask",
+            "order",
+            '"longest" needs the runs\' expected wall times: add [dask] costs = "<an earlier index.jsonl>"',
+        )
 
     return SweepConfig(
         path=Path(path).resolve() if path is not None else None,

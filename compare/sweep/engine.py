@@ -21,6 +21,7 @@ from .plan import expand_runs, select_runs
 from .progress import SweepProgress
 from .report import draw_report
 from .runs import default_analyzer, runner_name
+from .schedule import priorities, read_costs, run_costs
 
 
 @dataclasses.dataclass
@@ -73,6 +74,8 @@ def run_sweep(
     stream=None,
     interval: float = 2.0,
     only=None,
+    order: str | None = None,
+    costs=None,
 ) -> SweepResult:
     """Run (or resume) a sweep on Dask.
 
@@ -110,6 +113,13 @@ def run_sweep(
         packings they read; :func:`~compare.sweep.plan.select_runs`).  The other runs keep their
         files and stay pending in the index if they have none, so a long sweep can be made in
         parts, in one folder or in several that :func:`~compare.sweep.merge.merge_sweeps` joins.
+    order : {"plan", "longest"}, optional
+        Which ready run a free worker takes first (default ``[dask] order``, else ``"plan"``):
+        the plan's order, or the longest path first by the wall times of ``costs``
+        (:mod:`compare.sweep.schedule`). It changes when runs start, never what they compute.
+    costs : path, optional
+        An earlier sweep's output folder or ``index.jsonl`` whose wall times rank the runs for
+        ``order = "longest"`` (default ``[dask] costs``).
 
     Returns
     -------
@@ -133,6 +143,10 @@ def run_sweep(
         analyzer = default_analyzer if config.analysis else None
     specs = expand_runs(config)
     selected = specs if only is None else select_runs(specs, only)
+    order = order or config.dask.get("order", "plan")
+    costs = costs or config.dask.get("costs") or None
+    cost = run_costs(specs, read_costs(costs)) if costs else None
+    priorities([], specs, order, cost)  # a bad order, or "longest" without costs, fails before any work
     outdir = Path(outdir if outdir is not None else config.output).resolve()
     (outdir / PACKINGS_DIR).mkdir(parents=True, exist_ok=True)
     prog = SweepProgress(config.name, len(specs), progress, stream, interval)
@@ -164,11 +178,15 @@ def run_sweep(
         elif reused:
             prog.event(f"{reused} of {len(specs)} runs already finished; {len(todo)} to do")
         if todo:
+            rank = priorities(todo, specs, order, cost)
+            if order != "plan":
+                first = max(rank, key=rank.get)
+                prog.event(f"order {order}: by the wall times of {costs}; first {first}")
             if client is not None:
-                drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog)
+                drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank)
             else:
                 with make_client(config, scheduler, workers) as own:
-                    drive(config, specs, todo, rows, outdir, own, runner, analyzer, prog)
+                    drive(config, specs, todo, rows, outdir, own, runner, analyzer, prog, rank)
 
         ordered = [rows[s.id] for s in specs]
         write_index(outdir, ordered)

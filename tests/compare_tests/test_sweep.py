@@ -541,6 +541,73 @@ def test_only_makes_the_selected_runs_and_their_ls_packings(tmp_path, client):
     assert res.exit_status == 0 and {r["id"] for r in res.rows if r["resumed"]} == made
 
 
+class SubmitSpy:
+    """A Dask client that records the priority of every submitted run (id -> priority)."""
+
+    def __init__(self, client):
+        self._client, self.calls = client, {}
+
+    def submit(self, fn, spec, *args, **kw):
+        self.calls[spec.id] = kw["priority"]
+        return self._client.submit(fn, spec, *args, **kw)
+
+    def __getattr__(self, name):
+        return getattr(self._client, name)
+
+
+def _starts(markers) -> list:
+    """Run ids in the order their markers were written (``<id>@<pid>@<ns>``)."""
+    named = [m.name.split("@") for m in markers.iterdir()]
+    return [rid for rid, _, ns in sorted(named, key=lambda x: int(x[2]))]
+
+
+def test_longest_first_starts_the_long_runs_first_with_the_same_results(tmp_path, client):
+    """--order longest with an earlier index's wall times: the long runs start first, the files
+    are the plan order's, bit for bit (the order changes when runs start, not what they compute)."""
+    markers = {k: tmp_path / f"markers-{k}" for k in ("plan", "longest")}
+    for m in markers.values():
+        m.mkdir()
+    long_runs = ["rlp_n20_s2_mu0.1", "rlp_n20_s2_muinf"]  # the plan's last two runs
+    costs = tmp_path / "old-index.jsonl"
+    specs = expand_runs(config())
+    costs.write_text(
+        "".join(
+            json.dumps({"id": s.id, "kind": s.kind, "n": s.n, "mu": s.mu, "status": "done",
+                        "wall_s": 100.0 if s.id in long_runs else 1.0}) + "\n"
+            for s in specs
+        )
+    )  # fmt: skip
+    out, submitted = {}, {}
+    for order, m in markers.items():
+        cfg = config(relax=f"marker_dir = '{m}'\nsleep = 0.05", generator=f"marker_dir = '{m}'")
+        stream = io.StringIO()
+        spy = SubmitSpy(client)
+        res = sweep(cfg, tmp_path / order, spy, order=order, costs=costs if order == "longest" else None,
+                    stream=stream)  # fmt: skip
+        submitted[order] = spy.calls
+        assert res.exit_status == 0
+        out[order] = {r["id"]: (tmp_path / order / r["path"]).read_bytes() for r in res.rows}
+        if order == "longest":
+            assert f"order longest: by the wall times of {costs}; first rlp_n20_s2_mu0.1" in stream.getvalue()
+    # the Dask priorities: the plan's order, or the two long runs first (then the LS packings, whose
+    # RCP runs follow them, then the rest in the plan's order)
+    ids = [s.id for s in specs]
+    assert [rid for rid, _ in sorted(submitted["plan"].items(), key=lambda x: -x[1])] == ids
+    first = sorted(submitted["longest"].items(), key=lambda x: -x[1])
+    assert [rid for rid, _ in first[:4]] == ["rlp_n20_s2_mu0.1", "rlp_n20_s2_muinf", "ls_n20_s1", "ls_n20_s2"]
+    # and the scheduler honours them: the long runs are among the first three to start on the two workers
+    assert set(long_runs) <= set(_starts(markers["longest"])[:3])
+    assert out["longest"].keys() == out["plan"].keys()
+    # the packing files differ only in their provenance (times, host): compare the arrays
+    for rid in out["plan"]:
+        a = hardpack.read(tmp_path / "plan" / "packings" / f"{rid}.h5")
+        b = hardpack.read(tmp_path / "longest" / "packings" / f"{rid}.h5")
+        assert np.array_equal(a.positions, b.positions) and np.array_equal(a.radii, b.radii)
+    with pytest.raises(ValueError, match=r"order = \"longest\" needs the runs' expected wall times"):
+        sweep(config(), tmp_path / "none", client, order="longest")
+    assert not (tmp_path / "none").exists()  # refused before any work
+
+
 def _subset(seeds, mu):
     text = SWEEP.format(relax="", generator="", retries=0)
     text = text.replace("seeds = [1, 2]", f"seeds = {seeds}").replace('mu = [0, 0.1, "inf"]', f"mu = {mu}")
