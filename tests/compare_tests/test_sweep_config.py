@@ -39,6 +39,8 @@ def test_minimal_file_and_defaults():
         "allowed_failures": 3,
         "scheduler": "",
         "memory_limit": "auto",
+        "order": "plan",
+        "costs": "",
     }
     assert cfg.analysis and cfg.report and not cfg.allow_unconverged
     assert cfg.to_dict()["mu"] == [0.0, 0.1, "inf"]
