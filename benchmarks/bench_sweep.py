@@ -8,6 +8,7 @@ What a user compares with: running the same runs one after another in a plain Py
     .venv/bin/python benchmarks/bench_sweep.py --smoke    # + the real smoke sweep (~30 s)
     .venv/bin/python benchmarks/bench_sweep.py --seeds 4  # + the seeds knob: accuracy vs cost (~2 min)
     .venv/bin/python benchmarks/bench_sweep.py --single 2000   # + single N=2000 runs (~15 min)
+    .venv/bin/python benchmarks/bench_sweep.py --order    # + the queue order on 4 and 16 workers (~2 min)
 
 Prints a table and writes ``benchmarks/results/bench_sweep.json`` with the machine
 (``platform``, ``os.cpu_count()``, load average before and after each section); sections not
@@ -106,6 +107,84 @@ def overhead(workers: int = 2) -> tuple[float, list[dict]]:
                 }
             )
     return startup, rows
+
+
+def table_runner(spec):
+    """A stand-in run that waits ``options['sleep_table'][id]`` seconds (a JSON file), then returns a
+    small random packing: the sweep's schedule without its work."""
+    import hardpack
+
+    table = json.loads(Path(spec.options["sleep_table"]).read_text())
+    time.sleep(table[spec.id])
+    rng = np.random.default_rng([spec.seed, spec.n])
+    info = {} if spec.kind == "ls" else {"converged": True}
+    return hardpack.Packing(rng.random((50, 3)) * 10.0, 0.2, 10.0, info=info)
+
+
+def _warm_up():
+    import h5py  # noqa: F401
+
+    import compare.sweep.runs  # noqa: F401
+    import hardpack  # noqa: F401
+
+
+def queue_order(workers=(4, 16), scale: float = 1000.0) -> dict:
+    """The paper-n10000 sweep's queue on W Dask workers, both orders, with stand-in runs that wait
+    1/scale of the committed index's wall times: measured sweep wall time against the replay
+    (compare.sweep.schedule.estimate) of the same times. The waits use no CPU, so W may exceed the cores."""
+    import dataclasses
+
+    from compare.sweep import expand_runs, load_sweep, run_sweep
+    from compare.sweep.cluster import make_client
+    from compare.sweep.schedule import estimate, read_costs, run_costs
+
+    costs_index = ROOT / "docs" / "paper-sweep-n10000" / "index.jsonl"
+    base = load_sweep(ROOT / "sweeps" / "paper-n10000.toml")
+    cost = run_costs(expand_runs(base), read_costs(costs_index))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        table = Path(tmp) / "sleeps.json"
+        table.write_text(json.dumps({k: v / scale for k, v in cost.items()}))
+        opts = {"sleep_table": str(table)}
+        cfg = dataclasses.replace(base, relax_options=opts, generator=opts, analysis=False, report=False)
+        specs = expand_runs(cfg)
+        waits = {k: v / scale for k, v in cost.items()}  # run ids do not depend on the options
+        for w in workers:
+            t0 = time.perf_counter()
+            with make_client(cfg, None, w) as client:
+                startup = time.perf_counter() - t0
+                client.run(_warm_up)  # the first run of each worker would pay its imports
+                for order in ("plan", "longest"):
+                    t0 = time.perf_counter()
+                    res = run_sweep(
+                        cfg,
+                        outdir=Path(tmp) / f"w{w}-{order}",
+                        runner=table_runner,
+                        analyzer=None,
+                        client=client,
+                        stream=io.StringIO(),
+                        report=False,
+                        order=order,
+                        costs=costs_index,
+                    )
+                    wall = time.perf_counter() - t0
+                    assert res.exit_status == 0
+                    replay = estimate(specs, waits, w, order)
+                    rows.append(
+                        {
+                            "workers": w,
+                            "order": order,
+                            "runs": len(specs),
+                            "scale": scale,
+                            "cluster_startup_s": startup,
+                            "measured_s": wall,
+                            "replay_s": replay.wall_s,
+                            "lower_bound_s": max(replay.busy_s / w, replay.longest_s),
+                            "measured_over_replay": wall / replay.wall_s,
+                            "as_paper_n10000_h": wall * scale / 3600,
+                        }
+                    )
+    return {"costs": str(costs_index.relative_to(ROOT)), "sweep": "sweeps/paper-n10000.toml", "rows": rows}
 
 
 def smoke(workers: int = 2) -> dict:
@@ -289,6 +368,13 @@ def main(argv=None) -> int:
         metavar="N",
         help="also time single pipeline runs (LS, RCP and RLP at mu = 0, 1, 1e6) at this N",
     )
+    ap.add_argument(
+        "--order",
+        action="store_true",
+        help="also replay the paper-n10000 queue with stand-in runs (1/1000 of its wall times) on 4 and "
+        "16 workers, plan order and longest first, against compare.sweep.schedule.estimate (~2 min)",
+    )
+    ap.add_argument("--no-overhead", action="store_true", help="skip the engine-overhead section")
     args = ap.parse_args(argv)
     from _machine import machine  # benchmarks/_machine.py
 
@@ -311,15 +397,16 @@ def main(argv=None) -> int:
             "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         }
 
-    section("overhead", lambda: overhead(args.workers))
-    out["cluster_startup_s"], out["overhead"] = out["overhead"]
-    print(f"LocalCluster start-up ({args.workers} worker processes): {out['cluster_startup_s']:.2f} s")
-    print(f"{'runs':>5} {'sleep/run':>9} {'serial loop':>11} {'dask sweep':>10} {'ideal':>7} {'overhead/run':>12}")
-    for r in out["overhead"]:
-        print(
-            f"{r['runs']:5d} {r['sleep_s']:8.2f}s {r['serial_loop_s']:10.2f}s {r['dask_sweep_s']:9.2f}s "
-            f"{r['ideal_parallel_s']:6.2f}s {r['overhead_per_run_s']:11.3f}s"
-        )
+    if not args.no_overhead:
+        section("overhead", lambda: overhead(args.workers))
+        out["cluster_startup_s"], out["overhead"] = out["overhead"]
+        print(f"LocalCluster start-up ({args.workers} worker processes): {out['cluster_startup_s']:.2f} s")
+        print(f"{'runs':>5} {'sleep/run':>9} {'serial loop':>11} {'dask sweep':>10} {'ideal':>7} {'overhead/run':>12}")
+        for r in out["overhead"]:
+            print(
+                f"{r['runs']:5d} {r['sleep_s']:8.2f}s {r['serial_loop_s']:10.2f}s {r['dask_sweep_s']:9.2f}s "
+                f"{r['ideal_parallel_s']:6.2f}s {r['overhead_per_run_s']:11.3f}s"
+            )
     if args.smoke:
         section("smoke", lambda: smoke(args.workers))
         s = out["smoke"]
@@ -342,6 +429,16 @@ def main(argv=None) -> int:
             print(
                 f"{r['protocol']:>8} {r['mu']:4g} {r['seeds']:5d} {r['phi_mean']:8.4f}{pe} "
                 f"{r['Z_mean']:7.3f}{ze} {r['core_s']:7.1f}"
+            )
+    if args.order:
+        section("queue_order", queue_order)
+        q = out["queue_order"]
+        print(f"\nqueue order: {q['sweep']}, stand-in runs waiting 1/1000 of the wall times in {q['costs']}")
+        print(f"{'workers':>7} {'order':>8} {'measured':>9} {'replay':>8} {'bound':>7} {'ratio':>6} {'as N=1e4 h':>10}")
+        for r in q["rows"]:
+            print(
+                f"{r['workers']:7d} {r['order']:>8} {r['measured_s']:8.2f}s {r['replay_s']:7.2f}s "
+                f"{r['lower_bound_s']:6.2f}s {r['measured_over_replay']:6.3f} {r['as_paper_n10000_h']:10.2f}"
             )
     if args.single:
         print(f"\nsingle runs at N={args.single} (one after another, one process):")

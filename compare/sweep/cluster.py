@@ -109,7 +109,9 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
 
     A run is submitted once the runs it depends on have finished (the client
     keeps the dependency graph: the tasks exchange files, not data, so every
-    task is a root task that the scheduler may place on any worker).  Runs start in the
+    task is a root task that the scheduler may place on any worker), and only when a task slot
+    of the cluster is free, so a free slot always takes the ready run of highest rank (a run
+    handed to a busy worker would wait there while another is idle). Runs start in the
     plan's order (LS packings, then N, seed, line, μ; :func:`compare.sweep.plan.expand_runs`):
     each task's Dask ``priority`` is its rank from the end, because without it the scheduler
     started the *last* submitted runs first (seed 3's μ = ∞ RLP runs, the longest, on the
@@ -125,14 +127,30 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
     ended: dict[str, str] = {}  # id -> "finished" / "error" / ..., for runs of this invocation
     if rank is None:  # Dask: a higher priority runs first
         rank = {x.id: len(todo) - k for k, x in enumerate(todo)}
-    # not submitted yet, highest priority first: an idle worker takes a task as it arrives
+    # not submitted yet, highest priority first
     waiting = sorted(todo, key=lambda x: -rank[x.id])
     pending: set = set()
     by_key: dict = {}
     n_workers = len(client.scheduler_info().get("workers", {})) or 1
     failed_ids: set = set()
+    last_slots = [1]
+
+    def slots() -> int:
+        """Task slots of the cluster now (its workers' threads), at least 1."""
+        try:
+            info = client.scheduler_info().get("workers", {})
+            last_slots[0] = max(1, sum(w.get("nthreads", 1) for w in info.values()))
+        except (OSError, TimeoutError):
+            pass
+        return last_slots[0]
 
     def submit_ready():
+        # Only as many runs as there are free task slots: Dask hands every submitted task to a
+        # worker at once (each run is its own task group, so none is queued on the scheduler), and
+        # a run queued behind a long one on a busy worker would wait while another worker is idle.
+        # Held back here, the next free slot takes the ready run of highest priority, the list
+        # schedule that compare.sweep.schedule.estimate replays.
+        free = slots() - len(pending)
         still = []
         for s in waiting:
             deps = [d for d in s.depends if d in todo_ids]
@@ -143,7 +161,8 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
                 ended[s.id] = "error"
                 failed_ids.add(s.id)
                 prog.event(f"FAILED {s.id}: {text}")
-            elif all(d in ended for d in deps):
+            elif free > 0 and all(d in ended for d in deps):
+                free -= 1
                 # an RCP run reads its LS packing
                 spec = s.with_inputs(**({"ls": paths[s.depends[-1]]} if s.depends else {}))
                 fut = client.submit(
@@ -168,7 +187,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
     try:
         submit_ready()
         while pending or waiting:
-            if not pending:  # cannot happen: a waiting run's dependencies are all submitted or ended
+            if not pending:  # cannot happen: with no run pending a slot is free and some run is ready
                 raise RuntimeError(f"sweep engine: runs {[x.id for x in waiting]} wait for runs never submitted")
             try:
                 done, rest = wait(pending, timeout=prog.interval, return_when="FIRST_COMPLETED")
@@ -202,8 +221,8 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
                     prog.event(f"FAILED {s.id}: {text}")
             if done:
                 del done, fut  # release the results: a worker that dies later takes none with it
-                submit_ready()
                 write_index(outdir, [rows[x.id] for x in specs])
+            submit_ready()  # freed slots, and workers that joined since
             running: dict = {}  # run id -> (spec, seconds since its latest start)
             try:
                 workers_info = client.scheduler_info().get("workers", {})

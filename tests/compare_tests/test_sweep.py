@@ -595,8 +595,10 @@ def test_longest_first_starts_the_long_runs_first_with_the_same_results(tmp_path
     assert [rid for rid, _ in sorted(submitted["plan"].items(), key=lambda x: -x[1])] == ids
     first = sorted(submitted["longest"].items(), key=lambda x: -x[1])
     assert [rid for rid, _ in first[:4]] == ["rlp_n20_s2_mu0.1", "rlp_n20_s2_muinf", "ls_n20_s1", "ls_n20_s2"]
-    # and the scheduler honours them: the long runs are among the first three to start on the two workers
-    assert set(long_runs) <= set(_starts(markers["longest"])[:3])
+    # and the runs start in that order: the engine submits a run only when a worker is free (else
+    # Dask hands every task to some worker at once, and one waits behind another on a busy worker)
+    assert sorted(_starts(markers["longest"])[:2]) == long_runs
+    assert sorted(_starts(markers["plan"])[-2:]) == long_runs  # (the RCP runs of seed 2 came last before)
     assert out["longest"].keys() == out["plan"].keys()
     # the packing files differ only in their provenance (times, host): compare the arrays
     for rid in out["plan"]:
