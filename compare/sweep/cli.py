@@ -64,8 +64,11 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_estimate(config, args) -> int:
+    from pathlib import Path
+
+    from .index import INDEX_NAME, read_index
     from .plan import expand_runs
-    from .schedule import estimate_table, format_table, read_costs, run_costs
+    from .schedule import FINISHED, estimate_table, format_table, read_costs, run_costs
 
     clash = [flag for flag, on in (("--only", args.only), ("--resume", args.resume)) if on]
     if clash:
@@ -91,6 +94,13 @@ def _cmd_estimate(config, args) -> int:
         + "; workers of that machine's speed, one run each"
     )
     print(format_table(estimate_table(specs, cost, workers)))
+    # the output folder's finished runs: what is left of the sweep
+    index = Path(args.output if args.output is not None else config.output) / INDEX_NAME
+    if index.is_file():
+        done = {r["id"] for r in read_index(index.parent) if r.get("status") in FINISHED}
+        left = len(specs) - len(done & {s.id for s in specs})
+        print(f"\nwhat is left: {left} of {len(specs)} runs ({len(specs) - left} finished in {index.parent})")
+        print(format_table(estimate_table(specs, cost, workers, done=done)))
     return 0
 
 
@@ -202,7 +212,8 @@ def register(subparsers) -> None:
         "--estimate",
         action="store_true",
         help="run nothing: print how long the sweep takes on 1-64 workers (or --workers K), in the plan's "
-        "order and longest first, from the wall times of --costs",
+        "order and longest first, from the wall times of --costs; and what is left of it, if the output "
+        "folder holds finished runs",
     )
     p.add_argument("--no-report", action="store_true", help="do not draw the report at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")

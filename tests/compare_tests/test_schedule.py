@@ -166,5 +166,17 @@ def test_cli_estimate_prints_both_orders(tmp_path, capsys):
     # ends at 8 h; longest first: it runs from 0 while the other worker does 4 of the 1-h runs, and the
     # last 5 share both workers from 4 h on, ending at 7 h; the bound is 13 h / 2
     assert "2 | 8.00 | 7.00 | 6.50" in out
+    assert "what is left" not in out  # no output folder yet
+    # an output folder whose index has the 4-h run finished: what is left is nine 1-h runs, 5 rounds
+    # of two workers in either order (the LS packings first), against the bound 9 h / 2
+    outdir = tmp_path / "out"
+    outdir.mkdir()
+    left = [dict(r, status="done" if r is rows[-1] else "pending") for r in rows]
+    (outdir / "index.jsonl").write_text("".join(json.dumps(r) + "\n" for r in left))
+    args = ["sweep", str(sweep_file), "--estimate", "--costs", str(tmp_path), "--workers", "2", "-o", str(outdir)]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert f"what is left: 9 of 10 runs (1 finished in {outdir})" in out
+    assert out.split("what is left")[1].strip().endswith("2 | 5.00 | 5.00 | 4.50")
     assert main(["sweep", str(sweep_file), "--estimate"]) != 0
     assert "error: --estimate needs the runs' wall times: give --costs" in capsys.readouterr().err
