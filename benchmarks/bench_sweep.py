@@ -131,7 +131,9 @@ def _warm_up():
 def queue_order(workers=(4, 16), scale: float = 1000.0) -> dict:
     """The paper-n10000 sweep's queue on W Dask workers, both orders, with stand-in runs that wait
     1/scale of the committed index's wall times: measured sweep wall time against the replay
-    (compare.sweep.schedule.estimate) of the same times. The waits use no CPU, so W may exceed the cores."""
+    (compare.sweep.schedule.estimate) of the same times, with the engine holding runs back until a
+    worker is free (``hold``, its default on its own cluster) and without (every run submitted at
+    once, the default for a client of the user's). The waits use no CPU, so W may exceed the cores."""
     import dataclasses
 
     from compare.sweep import expand_runs, load_sweep, run_sweep
@@ -154,11 +156,12 @@ def queue_order(workers=(4, 16), scale: float = 1000.0) -> dict:
             with make_client(cfg, None, w) as client:
                 startup = time.perf_counter() - t0
                 client.run(_warm_up)  # the first run of each worker would pay its imports
-                for order in ("plan", "longest"):
+                for order, hold in (("plan", True), ("longest", True), ("plan", False), ("longest", False)):
                     t0 = time.perf_counter()
                     res = run_sweep(
                         cfg,
-                        outdir=Path(tmp) / f"w{w}-{order}",
+                        outdir=Path(tmp) / f"w{w}-{order}-{hold}",
+                        hold=hold,
                         runner=table_runner,
                         analyzer=None,
                         client=client,
@@ -174,6 +177,7 @@ def queue_order(workers=(4, 16), scale: float = 1000.0) -> dict:
                         {
                             "workers": w,
                             "order": order,
+                            "hold": hold,
                             "runs": len(specs),
                             "scale": scale,
                             "cluster_startup_s": startup,
@@ -434,10 +438,13 @@ def main(argv=None) -> int:
         section("queue_order", queue_order)
         q = out["queue_order"]
         print(f"\nqueue order: {q['sweep']}, stand-in runs waiting 1/1000 of the wall times in {q['costs']}")
-        print(f"{'workers':>7} {'order':>8} {'measured':>9} {'replay':>8} {'bound':>7} {'ratio':>6} {'as N=1e4 h':>10}")
+        print(
+            f"{'workers':>7} {'order':>8} {'hold':>5} {'measured':>9} {'replay':>8} {'bound':>7} {'ratio':>6} "
+            f"{'as N=1e4 h':>10}"
+        )
         for r in q["rows"]:
             print(
-                f"{r['workers']:7d} {r['order']:>8} {r['measured_s']:8.2f}s {r['replay_s']:7.2f}s "
+                f"{r['workers']:7d} {r['order']:>8} {str(r['hold']):>5} {r['measured_s']:8.2f}s {r['replay_s']:7.2f}s "
                 f"{r['lower_bound_s']:6.2f}s {r['measured_over_replay']:6.3f} {r['as_paper_n10000_h']:10.2f}"
             )
     if args.single:

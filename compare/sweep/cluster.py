@@ -104,14 +104,18 @@ def make_client(config: SweepConfig, scheduler: str | None, workers: int | None)
                 os.environ[k] = v
 
 
-def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank=None) -> None:
+def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank=None, hold=False) -> None:
     """Submit the runs to Dask and collect them, with progress, until all have ended.
 
     A run is submitted once the runs it depends on have finished (the client
     keeps the dependency graph: the tasks exchange files, not data, so every
-    task is a root task that the scheduler may place on any worker), and only when a task slot
-    of the cluster is free, so a free slot always takes the ready run of highest rank (a run
-    handed to a busy worker would wait there while another is idle). Runs start in the
+    task is a root task that the scheduler may place on any worker). With ``hold`` a run is
+    submitted only when a worker thread is free, so a free thread always takes the ready run of
+    highest rank. Without it every ready run is submitted at once, and Dask hands each to some
+    worker right away: each run is its own task group, and the scheduler queues only groups of
+    more than twice its threads, whatever ``worker-saturation`` says. A run then waits behind
+    another on a busy worker while a worker may be idle; but an adaptive cluster sees the whole
+    demand and scales to it. Runs start in the
     plan's order (LS packings, then N, seed, line, μ; :func:`compare.sweep.plan.expand_runs`):
     each task's Dask ``priority`` is its rank from the end, because without it the scheduler
     started the *last* submitted runs first (seed 3's μ = ∞ RLP runs, the longest, on the
@@ -145,12 +149,9 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
         return last_slots[0]
 
     def submit_ready():
-        # Only as many runs as there are free task slots: Dask hands every submitted task to a
-        # worker at once (each run is its own task group, so none is queued on the scheduler), and
-        # a run queued behind a long one on a busy worker would wait while another worker is idle.
-        # Held back here, the next free slot takes the ready run of highest priority, the list
-        # schedule that compare.sweep.schedule.estimate replays.
-        free = slots() - len(pending)
+        # With hold, only as many runs as there are free task slots, the next free slot taking the
+        # ready run of highest priority: the list schedule of compare.sweep.schedule.estimate.
+        free = slots() - len(pending) if hold else len(waiting)
         still = []
         for s in waiting:
             deps = [d for d in s.depends if d in todo_ids]

@@ -76,6 +76,7 @@ def run_sweep(
     only=None,
     order: str | None = None,
     costs=None,
+    hold: bool | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep on Dask.
 
@@ -120,6 +121,11 @@ def run_sweep(
     costs : path, optional
         An earlier sweep's output folder or ``index.jsonl`` whose wall times rank the runs for
         ``order = "longest"`` (default ``[dask] costs``).
+    hold : bool, optional
+        Submit a run only when a worker thread is free, so that the next free thread takes the
+        ready run of highest priority (:func:`~compare.sweep.cluster.drive`). Default: yes when the
+        sweep makes its own client (the LocalCluster or ``scheduler``), no for a ``client`` given
+        here, which may be an adaptive cluster that scales with the runs it is handed.
 
     Returns
     -------
@@ -183,10 +189,10 @@ def run_sweep(
                 first = max(rank, key=rank.get)
                 prog.event(f"order {order}: by the wall times of {costs}; first {first}")
             if client is not None:
-                drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank)
+                drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank, bool(hold))
             else:
                 with make_client(config, scheduler, workers) as own:
-                    drive(config, specs, todo, rows, outdir, own, runner, analyzer, prog, rank)
+                    drive(config, specs, todo, rows, outdir, own, runner, analyzer, prog, rank, hold is not False)
 
         ordered = [rows[s.id] for s in specs]
         write_index(outdir, ordered)

@@ -583,7 +583,7 @@ def test_longest_first_starts_the_long_runs_first_with_the_same_results(tmp_path
         stream = io.StringIO()
         spy = SubmitSpy(client)
         res = sweep(cfg, tmp_path / order, spy, order=order, costs=costs if order == "longest" else None,
-                    stream=stream)  # fmt: skip
+                    stream=stream, hold=True)  # fmt: skip
         submitted[order] = spy.calls
         assert res.exit_status == 0
         out[order] = {r["id"]: (tmp_path / order / r["path"]).read_bytes() for r in res.rows}
@@ -595,8 +595,9 @@ def test_longest_first_starts_the_long_runs_first_with_the_same_results(tmp_path
     assert [rid for rid, _ in sorted(submitted["plan"].items(), key=lambda x: -x[1])] == ids
     first = sorted(submitted["longest"].items(), key=lambda x: -x[1])
     assert [rid for rid, _ in first[:4]] == ["rlp_n20_s2_mu0.1", "rlp_n20_s2_muinf", "ls_n20_s1", "ls_n20_s2"]
-    # and the runs start in that order: the engine submits a run only when a worker is free (else
-    # Dask hands every task to some worker at once, and one waits behind another on a busy worker)
+    # and the runs start in that order: with hold the engine submits a run only when a worker is
+    # free (else Dask hands every task to some worker at once, and one waits behind another on a
+    # busy worker; hold is the default when the sweep makes its own cluster, not for a client given)
     assert sorted(_starts(markers["longest"])[:2]) == long_runs
     assert sorted(_starts(markers["plan"])[-2:]) == long_runs  # (the RCP runs of seed 2 came last before)
     assert out["longest"].keys() == out["plan"].keys()
