@@ -67,8 +67,9 @@ def _cmd_estimate(config, args) -> int:
     from pathlib import Path
 
     from .index import INDEX_NAME, read_index
+    from .merge import FINISHED
     from .plan import expand_runs
-    from .schedule import FINISHED, estimate_table, format_table, read_costs, run_costs
+    from .schedule import estimate_table, format_table, read_costs, run_costs
 
     clash = [flag for flag, on in (("--only", args.only), ("--resume", args.resume)) if on]
     if clash:

@@ -76,14 +76,15 @@ class MergeResult:
         return [r for r in self.rows if r["status"] not in FINISHED]
 
 
-def _source_index(source: Path) -> tuple[Path, list[dict]]:
-    """(folder, rows) of a source given as a folder or as its ``index.jsonl``."""
+def source_index(source, what: str = "merge source") -> tuple[Path, list[dict]]:
+    """(folder, rows) of a sweep given as its output folder or as its ``index.jsonl``; ``what``
+    names it in the error."""
     source = Path(source)
     folder = source if source.is_dir() else source.parent
     path = folder / INDEX_NAME if source.is_dir() else source
     if not path.is_file():
         raise FileNotFoundError(
-            f"merge source {source}: no {INDEX_NAME} there; give a sweep's output folder or its index file"
+            f"{what} {source}: no {INDEX_NAME} there; give a sweep's output folder or its index file"
         )
     return folder, read_index_file(path)
 
@@ -163,7 +164,7 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
                     rows[row["id"]] = row
 
         for source in sources:
-            folder, src_rows = _source_index(source)
+            folder, src_rows = source_index(source)
             if folder.resolve() == outdir:
                 continue
             for row in src_rows:

@@ -23,15 +23,12 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
-import json
-from pathlib import Path
 
 from .config import mu_label
-from .index import INDEX_NAME
+from .merge import FINISHED, source_index
 from .plan import RunSpec
 
 ORDERS = ("plan", "longest")
-FINISHED = ("done", "unconverged")
 
 
 def read_costs(source) -> list[dict]:
@@ -42,15 +39,7 @@ def read_costs(source) -> list[dict]:
     FileNotFoundError
         ``source`` is neither a sweep folder nor an index file.
     """
-    source = Path(source)
-    path = source / INDEX_NAME if source.is_dir() else source
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"costs {source}: no {INDEX_NAME} there; give the output folder (or index file) of an earlier "
-            "run of this sweep or a similar one, e.g. docs/paper-sweep-n10000/index.jsonl"
-        )
-    with open(path) as fh:
-        rows = [json.loads(line) for line in fh if line.strip()]
+    _, rows = source_index(source, "costs")
     return [r for r in rows if r.get("status") in FINISHED and isinstance(r.get("wall_s"), (int, float))]
 
 

@@ -131,7 +131,9 @@ def test_run_costs_by_id_then_other_seeds_then_other_n(tmp_path):
     assert c["rlp_n20_s2_mu0"] == 20.0  # the mean of the other seeds at this N and μ
     assert c["rlp_n20_s2_muinf"] == 14.0  # N = 10's time × 20/10
     assert c["rcp_n20_s1_mu0"] is None and c["ls_n20_s2"] is None  # no finished row to go by
-    with pytest.raises(FileNotFoundError, match=r"costs .*nothing: no index.jsonl there; give the output folder"):
+    with pytest.raises(
+        FileNotFoundError, match=r"costs .*nothing: no index.jsonl there; give a sweep's output folder or its"
+    ):
         read_costs(tmp_path / "nothing")
 
 
