@@ -137,16 +137,18 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
     by_key: dict = {}
     n_workers = len(client.scheduler_info().get("workers", {})) or 1
     failed_ids: set = set()
-    last_slots = [1]
+    n_slots = 1
 
     def slots() -> int:
-        """Task slots of the cluster now (its workers' threads), at least 1."""
+        """Task slots of the cluster now (its workers' threads), at least 1; the last known
+        number if the scheduler does not answer."""
+        nonlocal n_slots
         try:
             info = client.scheduler_info().get("workers", {})
-            last_slots[0] = max(1, sum(w.get("nthreads", 1) for w in info.values()))
+            n_slots = max(1, sum(w.get("nthreads", 1) for w in info.values()))
         except (OSError, TimeoutError):
             pass
-        return last_slots[0]
+        return n_slots
 
     def submit_ready():
         # With hold, only as many runs as there are free task slots, the next free slot taking the

@@ -203,7 +203,7 @@ def estimate(specs: list[RunSpec], costs: dict, workers: int, order: str = "plan
             waiting_on[c] -= 1
             if waiting_on[c] == 0:
                 heapq.heappush(ready, (-prio[c], c))
-    level = bottom_levels(todo, {k: cost[k] for k in cost})
+    level = bottom_levels(todo, cost)
     return Estimate(
         workers=workers,
         order=order,
