@@ -19,6 +19,7 @@ from .config import SweepConfig
 from .index import run_path, write_index
 from .progress import eta
 from .runs import execute_run
+from .schedule import priorities
 
 #: Environment of the worker processes: one thread each for numba, OpenMP and BLAS
 #: (:func:`worker_env` gives numba ``[dask] cores_per_worker`` threads).
@@ -130,30 +131,30 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
     todo_ids = {x.id for x in todo}
     ended: dict[str, str] = {}  # id -> "finished" / "error" / ..., for runs of this invocation
     if rank is None:  # Dask: a higher priority runs first
-        rank = {x.id: len(todo) - k for k, x in enumerate(todo)}
+        rank = priorities(todo, specs)
     # not submitted yet, highest priority first
     waiting = sorted(todo, key=lambda x: -rank[x.id])
     pending: set = set()
     by_key: dict = {}
-    n_workers = len(client.scheduler_info().get("workers", {})) or 1
     failed_ids: set = set()
-    n_slots = 1
+    n_workers = n_slots = 1
 
-    def slots() -> int:
-        """Task slots of the cluster now (its workers' threads), at least 1; the last known
-        number if the scheduler does not answer."""
-        nonlocal n_slots
+    def poll_workers() -> dict | None:
+        """The scheduler's workers now (address -> info), or None if it does not answer; keeps
+        the last known worker count and task slots (their threads, at least 1)."""
+        nonlocal n_workers, n_slots
         try:
             info = client.scheduler_info().get("workers", {})
-            n_slots = max(1, sum(w.get("nthreads", 1) for w in info.values()))
         except (OSError, TimeoutError):
-            pass
-        return n_slots
+            return None
+        n_workers = len(info) or n_workers
+        n_slots = max(1, sum(w.get("nthreads", 1) for w in info.values()))
+        return info
 
     def submit_ready():
         # With hold, only as many runs as there are free task slots, the next free slot taking the
         # ready run of highest priority: the list schedule of compare.sweep.schedule.estimate.
-        free = slots() - len(pending) if hold else len(waiting)
+        free = n_slots - len(pending) if hold else len(waiting)
         still = []
         for s in waiting:
             deps = [d for d in s.depends if d in todo_ids]
@@ -188,6 +189,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
         waiting[:] = still
 
     try:
+        poll_workers()
         submit_ready()
         while pending or waiting:
             if not pending:  # cannot happen: with no run pending a slot is free and some run is ready
@@ -225,11 +227,12 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
             if done:
                 del done, fut  # release the results: a worker that dies later takes none with it
                 write_index(outdir, [rows[x.id] for x in specs])
+            # one question to the scheduler per loop: the slots for submit_ready, the workers for
+            # the progress line; a lost connection must not end the loop
+            workers_info = poll_workers()
             submit_ready()  # freed slots, and workers that joined since
             running: dict = {}  # run id -> (spec, seconds since its latest start)
-            try:
-                workers_info = client.scheduler_info().get("workers", {})
-                n_workers = len(workers_info) or n_workers
+            if workers_info is not None:
                 threads = sum(w.get("nthreads", 1) for w in workers_info.values())
                 now = time.time()
                 for f in pending:
@@ -239,8 +242,6 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
                 # a run waiting for its retry still has its last start on a live worker: keep the newest
                 if len(running) > threads:
                     running = dict(sorted(running.items(), key=lambda kv: kv[1][1])[:threads])
-            except (OSError, TimeoutError):  # a lost scheduler connection must not end the progress loop
-                pass
             n_done = sum(r["status"] in ("done", "unconverged") for r in rows.values())
             reused = sum(1 for r in rows.values() if r["resumed"])
             left = [by_key[f.key] for f in pending if by_key[f.key].id not in running] + list(waiting)
