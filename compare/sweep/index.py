@@ -120,6 +120,22 @@ def pending_row(spec: RunSpec, outdir) -> dict:
     }
 
 
+def run_wall_s(info: dict) -> float | None:
+    """A finished run's wall time in seconds, every invocation together.
+
+    ``sweep_wall_s`` (its making and analysis) counts, since 2026-12-22, the time its checkpoint
+    had already run (``sweep_resumed_wall_s``).  A file written before counts only the last
+    invocation; the runner's own total ``wall_time_s`` (LS and relax keep it across a resume) is
+    then the larger, and is taken, without the analysis' few seconds (not for an LS file copied
+    from ``[generator] packing``, whose ``wall_time_s`` is that of the code that made it).
+    """
+    wall = info.get("sweep_wall_s")
+    total = info.get("wall_time_s")
+    if wall is None or not isinstance(total, (int, float)) or "sweep_copied_from" in info:
+        return wall
+    return max(float(wall), float(total))
+
+
 def row_from_info(spec: RunSpec, info: dict, outdir) -> dict:
     row = pending_row(spec, outdir)
     converged = info.get("converged")
@@ -127,7 +143,7 @@ def row_from_info(spec: RunSpec, info: dict, outdir) -> dict:
         converged = bool(converged)
     row.update(
         converged=converged,
-        wall_s=info.get("sweep_wall_s"),
+        wall_s=run_wall_s(info),
         started=info.get("sweep_started"),
         finished=info.get("sweep_finished"),
         worker=info.get("sweep_worker"),

@@ -33,6 +33,7 @@ from .index import (
     prepare_rows,
     read_index,
     run_path,
+    run_wall_s,
     write_index,
     write_json,
 )
@@ -111,7 +112,9 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
         included).  Only their ``done`` and ``unconverged`` rows are taken.
     copy_files : bool
         Copy a source's packing file (``<source>/packings/<id>.h5``) when it is there and
-        complete; the row is merged either way.
+        complete; the row is merged either way.  Where the file is there, the row's ``wall_s``
+        is read from it (:func:`~compare.sweep.index.run_wall_s`: a resumed run's whole time,
+        which an index of an older version did not have).
     event : callable, optional
         ``event(text)`` for each note (default: none).
 
@@ -185,7 +188,10 @@ def merge_sweeps(config: SweepConfig | str, outdir, sources, *, copy_files: bool
                     continue
                 src_file = folder / row["path"] if row.get("path") else run_path(folder, spec)
                 dest_file = run_path(outdir, spec)
-                if copy_files and src_file.is_file() and inspect_run(src_file, spec)[0] == "done":
+                state, info = inspect_run(src_file, spec) if src_file.is_file() else ("missing", None)
+                if state == "done":  # the file's whole wall time: an older index counted a resumed run's last part
+                    row = dict(row, wall_s=run_wall_s(info))
+                if copy_files and state == "done":
                     from hardpack.atomic import atomic_path
 
                     dest_file.parent.mkdir(exist_ok=True)

@@ -217,6 +217,7 @@ def execute_run(
         packing = _run_with_checkpoint(runner, spec, outdir)
     else:
         packing = runner(spec)
+    t_run = time.perf_counter() - t0
     from hardpack import Packing
 
     if not isinstance(packing, Packing):
@@ -231,6 +232,12 @@ def execute_run(
         except Exception as exc:
             raise RuntimeError(f"analysis of run {spec.id} failed: {type(exc).__name__}: {exc}") from exc
     wall = time.perf_counter() - t0
+    # a run resumed from its checkpoint: the runner's total (LS and relax keep it across resumes)
+    # beyond this invocation's share is the time the checkpoint had run already
+    # (not for a copied LS file: its wall_time_s is that of the code that made it)
+    total = packing.info.get("wall_time_s")
+    resumable = isinstance(total, (int, float)) and runner is not copy_packing
+    before = max(0.0, float(total) - t_run) if resumable else 0.0
     packing.info.update(
         {
             "sweep_id": spec.id,
@@ -242,7 +249,8 @@ def execute_run(
             "sweep_mu_value": spec.mu_value,
             "sweep_started": started,
             "sweep_finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-            "sweep_wall_s": wall,
+            "sweep_wall_s": wall + before,
+            "sweep_resumed_wall_s": before,
             "sweep_worker": f"{socket.gethostname()}:{os.getpid()}",
             "sweep_analysis": analysis,
             "sweep_status": "done",

@@ -142,6 +142,49 @@ def test_execute_run_in_process(tmp_path):
     assert not run_path(tmp_path, other).exists()
 
 
+def test_wall_time_of_a_resumed_run_counts_its_checkpoint(tmp_path):
+    """A run resumed from its checkpoint: the index's wall time is the whole run's, every
+    invocation together (the runner's total ``wall_time_s``, which LS and relax carry across a
+    resume, beyond this invocation's share); a fresh run's is this invocation's; a file of the
+    older format (only the last invocation in ``sweep_wall_s``) reads back with the runner's total."""
+    from compare.sweep.index import row_from_info, run_wall_s
+
+    (tmp_path / "packings").mkdir()
+    specs = {s.id: s for s in expand_runs(config())}
+    earlier = 5000.0  # seconds its checkpoint had run before this invocation
+
+    def resumed_runner(spec, checkpoint=None):
+        t0 = time.perf_counter()
+        p = cheap_runner(spec)
+        p.info["wall_time_s"] = earlier + (time.perf_counter() - t0)  # the runner's own total
+        return p
+
+    spec = specs["rlp_n20_s1_mu0.1"]
+    row = execute_run(spec, resumed_runner, None, {}, str(tmp_path))
+    info = hardpack.read(run_path(tmp_path, spec)).info
+    this_call = info["sweep_wall_s"] - info["sweep_resumed_wall_s"]
+    assert 0.0 < this_call < 60.0
+    # the checkpoint's share: the runner's total less this call's runner time (≥ its own share)
+    assert earlier - this_call < info["sweep_resumed_wall_s"] <= earlier
+    assert row["wall_s"] == info["sweep_wall_s"] > earlier
+    fresh = execute_run(specs["rlp_n20_s2_mu0.1"], cheap_runner, None, {}, str(tmp_path))
+    assert 0.0 < fresh["wall_s"] < 60.0
+    assert hardpack.read(run_path(tmp_path, specs["rlp_n20_s2_mu0.1"])).info["sweep_resumed_wall_s"] == 0.0
+    # an index of the older version, with only the last invocation: a merge reads the file's time
+    from compare.sweep.index import write_index
+    from compare.sweep.merge import merge_sweeps
+
+    stale = dict(row, wall_s=1.0)
+    write_index(tmp_path, [stale, fresh])
+    merged = {r["id"]: r for r in merge_sweeps(config(), tmp_path / "dest", [tmp_path], copy_files=False).rows}
+    assert merged[spec.id]["wall_s"] == info["sweep_wall_s"]
+    old = {"sweep_wall_s": 983.4, "wall_time_s": 9064.0}  # rlp_n10000_s3_mu0 as first merged
+    assert run_wall_s(old) == 9064.0 and row_from_info(spec, old, tmp_path)["wall_s"] == 9064.0
+    assert run_wall_s({"sweep_wall_s": 2.0, "wall_time_s": 1.5}) == 2.0  # fresh: making plus analysis
+    copied = {"sweep_wall_s": 0.1, "wall_time_s": 300.0, "sweep_copied_from": "/x.h5"}
+    assert run_wall_s(copied) == 0.1  # the copied file's time is that of the code that made it
+
+
 def test_sweep_writes_every_run_and_the_index(tmp_path, client):
     cfg = config(relax="sleep = 0.05")  # long enough that both workers get runs
     res = sweep(cfg, tmp_path, client)
