@@ -272,6 +272,13 @@ def _runs():
     add("spring_preload_confirm", "spring0.03_pre1000000_u0.01", MU_INF, 10000, 1, pre)
     # P -> 0 with the rolling spring: does the packing stay static as it is unloaded?
     add("spring_decomp", "spring0.03_decomp", 1.0, 2000, 1, spring(0.03), decompress=True)
+    # the spring's dashpot (effects.rolling.damping = η_r, Ai et al.'s type C; 2026-12-22) beside the
+    # spring alone (set "spring", μ = 1, μ_r = 0.03): Ai et al.'s 0.3 on three seeds, critical on one
+    for seed in (1, 2, 3):
+        add(
+            "spring_dashpot", "spring0.03_dashpot0.3", 1.0, 2000, seed, {**spring(0.03), "effects.rolling.damping": 0.3}
+        )
+    add("spring_dashpot", "spring0.03_dashpot1", 1.0, 2000, 1, {**spring(0.03), "effects.rolling.damping": 1.0})
     return R
 
 

@@ -72,6 +72,7 @@ def parameter_vector(engine, params) -> np.ndarray:
         prm[K.P_DAMP] = tsuji_alpha(e) * math.sqrt(2.0 / 3.0)
     prm[K.P_XT] = float(params.get("effects.friction.tangential_damping", 1.0))
     prm[K.P_MUR] = float(params.get("effects.rolling.mu_r", 0.0))
+    prm[K.P_ETAR] = float(params.get("effects.rolling.damping", 0.0)) if engine.rspr == 2 else 0.0
     prm[K.P_GBG] = float(params.get("effects.background_damping.translational", 0.0)) * tau
     prm[K.P_GROT] = float(params.get("effects.background_damping.rotational", 0.0)) * tau
     prm[K.P_ALPHA] = float(params.get("effects.local_damping.alpha", 0.0))

@@ -70,6 +70,9 @@ _FLAGS = {
     # the multi-threaded pair loop (relax/_tpl_ppairs.py), used by the step kernels with PAR
     "ppairs": (("FRIC", "f"), ("ROLL", "r"), ("RSPR", "k"), ("DMODE", "d")),
 }
+#: flags with more than two values: the normal damping law, and the rolling spring (1) or spring
+#: and dashpot (2)
+_INT_FLAGS = ("DMODE", "RSPR")
 _MODULES: dict = {}
 _DIR: Path | None = None
 _HASH: str | None = None
@@ -135,7 +138,7 @@ def module_text(kind: str, flags: dict) -> str:
     ----------
     kind : {"step", "pairs", "ppairs"}
     flags : dict
-        Every flag of ``kind`` (see ``_FLAGS``): bool, or int for ``DMODE``.
+        Every flag of ``kind`` (see ``_FLAGS``): bool, or int for ``DMODE`` and ``RSPR``.
     """
     template = (_HERE / f"_tpl_{kind}.py").read_text()
     head, rest = template.split(_BEGIN + "\n", 1)
@@ -171,8 +174,9 @@ def kernel_module(kind: str, **flags):
     kind : {"step", "pairs", "ppairs"}
     **flags
         Lower-case flag names: step ``fric, roll, rspr, dmode, bg, local, servo, grav, fire, par``;
-        pairs ``fric, roll, rspr, dmode, rec``; ppairs ``fric, roll, rspr, dmode`` (``rspr``: the
-        rolling resistance is the elastic–plastic spring, not the constant torque).
+        pairs ``fric, roll, rspr, dmode, rec``; ppairs ``fric, roll, rspr, dmode`` (``rspr``: 1 the
+        rolling resistance is the elastic–plastic spring, not the constant torque; 2 the spring
+        with its dashpot).
 
     Returns
     -------
@@ -186,7 +190,7 @@ def kernel_module(kind: str, **flags):
     if set(flags) != names:
         raise TypeError(f"kernel_module({kind!r}): flags must be exactly {sorted(names)}, got {sorted(flags)}")
     values = {
-        name: (int(flags[name.lower()]) if name == "DMODE" else bool(flags[name.lower()])) for name, _ in spec_flags
+        name: (int(flags[name.lower()]) if name in _INT_FLAGS else bool(flags[name.lower()])) for name, _ in spec_flags
     }
     tag = "".join(f"{letter}{int(values[name])}" for name, letter in spec_flags)
     key = (kind, tag)

@@ -193,7 +193,7 @@ def rolling_spring_cap(m0, m1, m2, r0, r1, r2, mcap):
     return False, m0, m1, m2, r0, r1, r2
 
 
-def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool, rspr: bool = False):
+def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool, rspr: int = 0):
     """Build (or fetch) the pair-force loop for one effect set.
 
     Parameters
@@ -201,8 +201,9 @@ def make_pair_forces(fric: bool, roll: bool, dmode: int, rec: bool, rspr: bool =
     fric, roll : bool
         Friction (Mindlin + Coulomb, tangential history in ``hist``) and
         rolling resistance.  Without either, rotations are not touched.
-    rspr : bool
-        With ``roll``: the elastic–plastic rolling spring (``hist`` of 6 columns per entry).
+    rspr : int
+        With ``roll``: 1 the elastic–plastic rolling spring (``hist`` of 6 columns per entry),
+        2 the spring with its dashpot; 0 neither.
     dmode : int
         Normal damping law: 0 none, 1 viscous (η = c m*), 2 restitution / 3 tsuji
         (η = c √(m* k_n), Tsuji's form with ``c`` = α(e)·√(2/3)); ``c`` is ``cdamp``.

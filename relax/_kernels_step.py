@@ -60,8 +60,11 @@ import numpy as np
     P_FIRE_NMIN,
     P_FIRE_A,
     P_FIRE_NPOS,
-) = range(25)
-N_PRM = 25
+    P_ETAR,
+) = range(26)
+N_PRM = 26
+#: the prm length of the checkpoints written before P_ETAR (:meth:`relax.engine.Engine.load_state`)
+N_PRM_BEFORE_ETAR = 25
 # stats indices
 S_P, S_SUMFN, S_NC, S_OM2, S_NBUILD, S_MAXOV, S_EDOT, S_KE, S_STEPS, S_NEED, S_NWALL, S_FIRE_RESETS = range(12)
 N_STATS = 12
@@ -128,13 +131,15 @@ class PairLaw(NamedTuple):
     xt: float  #: tangential damping η_t / η_n
     mur: float  #: rolling friction coefficient μ_r
     weps: float  #: floor of |ω_rel| in the rolling torque's direction (1/τ)
+    etar: float  #: RSPR = 2: the rolling dashpot's damping ratio η_r (C_r = η_r · 2 √(I_r k_r))
+    rbound: float  #: RSPR = 2: (√(1 + η_r²) + η_r)², the dashpot's factor on the spin's stiffness bound
     hdt: float  #: time step of the tangential increment (τ; 0 at the first evaluation of a chunk)
 
 
 def make_chunk(
     fric: bool,
     roll: bool,
-    rspr: bool,
+    rspr: int,
     dmode: int,
     bg: bool,
     local: bool,
@@ -150,9 +155,10 @@ def make_chunk(
     fric, roll, bg, local, servo, grav : bool
         Friction (Mindlin + Coulomb), rolling resistance, background damping,
         Cundall local damping, pressure servo, gravity with z walls.
-    rspr : bool
-        With ``roll``: the elastic–plastic rolling spring (a rolling angle per list entry,
-        ``hist`` of 6 columns) instead of the constant rolling torque.
+    rspr : int
+        With ``roll``: 1 the elastic–plastic rolling spring (a rolling angle per list entry,
+        ``hist`` of 6 columns) instead of the constant rolling torque; 2 the spring with its
+        dashpot (Ai et al. 2011, type C; ``prm[P_ETAR]`` = η_r); 0 neither.
     fire : bool
         FIRE velocity mixing before every kick (Bitzek et al. 2006, at the kernel's own time step;
         ``relax/_tpl_step.py: fire_mix``).

@@ -17,7 +17,7 @@ coefficient of both.
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
 FRIC = False
 ROLL = False
-RSPR = False
+RSPR = 0
 DMODE = 0
 REC = False
 # ---- effect flags (end) ----
@@ -143,13 +143,17 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
     -----
     ROLL without RSPR: the constant torque |M_r| = μ_r R* F_n against the relative spin
     ω_i − ω_j (tangential part), floored at ``weps``.  With RSPR: the elastic–plastic
-    rolling spring (Ai et al. 2011, model type C without its dashpot): the rolling
+    rolling spring (Ai et al. 2011, model type C): the rolling
     angle θ_r += (ω_i − ω_j)_t dt, carried in the tangent plane like the Mindlin
     displacement; the torque on j is k_r θ_r, with k_r = RSTIFF μ_r² R*² k_n, and
     |k_r θ_r| ≤ μ_r R* F_n (θ_r is cut back to the cap when it exceeds it).  Unlike the
-    constant torque it can hold a static rolling moment.
+    constant torque it can hold a static rolling moment.  RSPR = 2 adds type C's dashpot
+    C_r (ω_i − ω_j)_t on j while the spring is below its cap (none at the cap, Ai et al.'s
+    f = 0), with C_r = η_r · 2 √(I_r k_r), I_r = [1/(I_i + m_i R_i²) + 1/(I_j + m_j R_j²)]⁻¹;
+    the spin's share of the Gershgorin bound is then multiplied by (√(1 + η_r²) + η_r)², the
+    leapfrog limit ω dt < 2 (√(1 + η_r²) − η_r) of a damped oscillator.
     """
-    estar, g8, mu, cdamp, xt, mur, weps, hdt = law
+    estar, g8, mu, cdamp, xt, mur, weps, etar, rbound, hdt = law
     t0 = 0.0
     t1 = 0.0
     t2 = 0.0
@@ -231,7 +235,10 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
             kr3 = kh + THREE
             r0, r1, r2_ = advanced_history(hist, kr3, n0, n1, n2, q0, q1, q2, hdt)
             krs = RSTIFF * mur * mur * rstar * rstar * kn
-            kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R*²): the spin's share of the bound
+            if RSPR == 2:  # the dashpot widens the bound: ω dt < 2 (√(1 + η_r²) − η_r) (leapfrog)
+                kk += 2.5 * RSTIFF * mur * mur * kn * rbound
+            else:
+                kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R*²): the spin's share of the bound
             m0 = krs * r0
             m1 = krs * r1
             m2 = krs * r2_
@@ -240,6 +247,14 @@ def pair_law(k3, j3, dx0, dx1, dx2, r2, Ri, Rj, sig, vi0, vi1, vi2, wi0, wi1, wi
             hist[kr3] = r0
             hist[kr3 + ONE] = r1
             hist[kr3 + TWO] = r2_
+            if RSPR == 2 and not rfull:
+                # the dashpot, C_r (ω_i − ω_j)_t on j, while the spring is elastic (Ai et al.'s f = 0):
+                # C_r = η_r 2 √(I_r k_r), 1/I_r = 1/(I_i + m_i R_i²) + 1/(I_j + m_j R_j²), I = 0.4 m R²
+                ir = 1.4 / (mi_inv / (Ri * Ri) + mj_inv / (Rj * Rj))
+                cr = 2.0 * etar * math.sqrt(ir * krs)
+                m0 += cr * q0
+                m1 += cr * q1
+                m2 += cr * q2
         else:
             qm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
             rfull = qm >= weps  # the torque at its full size μ_r R* F_n (below weps it is scaled down)
@@ -389,7 +404,7 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
     Hertz with R* = R_i (a wall of the grains' material); with friction a Mindlin spring
     on the wall contact (history ``m.hw[i, side, :2]`` in the xy plane); with rolling
     resistance a torque against the grain's spin in the xy plane (RSPR: the rolling spring,
-    its angle in ``m.hw[i, side, 2:]``).  Adds to the pair
+    its angle in ``m.hw[i, side, 2:]``; RSPR = 2: and its dashpot).  Adds to the pair
     loop's ``f``, ``tq`` and ``stiff``; with ``rec`` writes ``rec_w`` (ROLL: columns 6–9, s, a_x,
     a_y with the rolling torque on the grain −s (a_x, a_y), and the flag |M_r| = μ_r R F_n).  Returns the
     number of wall contacts.
@@ -397,7 +412,7 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
     x, v, w, f, tq, stiff, hw, box = m
     R = g.R
     inv_m = g.inv_m
-    estar, g8, mu, cdamp, xt, mur, weps, hdt = law
+    estar, g8, mu, cdamp, xt, mur, weps, etar, rbound, hdt = law
     nwall = 0
     lz = box[2]
     for i in range(x.shape[0]):
@@ -465,10 +480,18 @@ def wall_law(g, m, law, grav_g, rec_w, rec):
                     r0 = hw[i, side, 2] + q0 * hdt
                     r1 = hw[i, side, 3] + q1 * hdt
                     krs = RSTIFF * mur * mur * Ri * Ri * kn
-                    kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R_i²)
+                    if RSPR == 2:
+                        kk += 2.5 * RSTIFF * mur * mur * kn * rbound
+                    else:
+                        kk += 2.5 * RSTIFF * mur * mur * kn  # k_r/I_i ≤ 2.5 k_r/(m_i R_i²)
                     full, m0, m1, _, r0, r1, _ = rolling_spring_cap(krs * r0, krs * r1, 0.0, r0, r1, 0.0, mur * Ri * fn)
                     hw[i, side, 2] = r0
                     hw[i, side, 3] = r1
+                    if RSPR == 2 and not full:
+                        # the dashpot against the wall (of infinite mass): I_r = I_i + m_i R_i² = 1.4 m_i R_i²
+                        cr = 2.0 * etar * math.sqrt(1.4 * mi * Ri * Ri * krs)
+                        m0 += cr * q0
+                        m1 += cr * q1
                     tq[i, 0] -= m0
                     tq[i, 1] -= m1
                     if rec:

@@ -44,7 +44,7 @@ parallel loop was not written back).
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
 FRIC = False
 ROLL = False
-RSPR = False
+RSPR = 0
 DMODE = 0
 # ---- effect flags (end) ----
 
@@ -84,6 +84,8 @@ def cross_pass(
     xt,
     mur,
     weps,
+    etar,
+    rbound,
     hdt,
     csplit,
     ck,
@@ -107,7 +109,7 @@ def cross_pass(
     scalars flat did not help, passing the arrays flat did).  ``block_pass`` gives the serial
     bits with the tuples.
     """
-    law = (estar, g8, mu, cdamp, xt, mur, weps, hdt)
+    law = (estar, g8, mu, cdamp, xt, mur, weps, etar, rbound, hdt)
     nblk = csplit.shape[0] - 1
     for b in prange(nblk):
         tick = cycles()
@@ -436,7 +438,7 @@ def pair_forces(m, g, nl, law, cross, work, want_sums, tcyc):
     virial and Σ F_n returned are 0 (not needed at this step); ``tcyc`` (nblk,) gets each block's
     time-stamp-counter ticks added (:func:`block_pass`)."""
     con, cf, ct, cm, cs, _, _, _, _, bov = work
-    estar, g8, mu, cdamp, xt, mur, weps, hdt = law
+    estar, g8, mu, cdamp, xt, mur, weps, etar, rbound, hdt = law
     # flat: see cross_pass
     cross_pass(
         m.x,
@@ -456,6 +458,8 @@ def pair_forces(m, g, nl, law, cross, work, want_sums, tcyc):
         xt,
         mur,
         weps,
+        etar,
+        rbound,
         hdt,
         cross.csplit,
         cross.ck,

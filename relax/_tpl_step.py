@@ -12,7 +12,7 @@ each inlined; the contact laws (pair and wall) are in ``relax/_tpl_pairs.py``.
 # ---- effect flags (begin): relax._kernels_codegen replaces this block ----
 FRIC = False
 ROLL = False
-RSPR = False
+RSPR = 0
 DMODE = 0
 BG = False
 LOCAL = False
@@ -49,6 +49,7 @@ from relax._kernels_step import (  # noqa: E402
     P_DTMAX,
     P_EDOT,
     P_ESTAR,
+    P_ETAR,
     P_FRAC,
     P_G,
     P_G8,
@@ -392,6 +393,10 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, split=None
     # the law's scalars; the others are read where used (the kernel writes only P_DT, P_TIME, P_PENDING)
     estar, g8, mu, cdamp = prm[P_ESTAR], prm[P_G8], prm[P_MU], prm[P_DAMP]
     xt, mur, weps = prm[P_XT], prm[P_MUR], prm[P_WEPS]
+    etar = prm[P_ETAR]
+    rbound = 1.0
+    if RSPR == 2:
+        rbound = (math.sqrt(1.0 + etar * etar) + etar) ** 2
     skin = prm[P_SKIN]
     dt = prm[P_DT]
     rmax = 0.0
@@ -418,7 +423,7 @@ def chunk(grains, motion, nlist, prm, stats, records, nsteps, record, split=None
                 cross = cross_structure(nlist.start, nlist.nbj, split)
                 work = work_arrays(cross.ck.shape[0], nlist.nbj.shape[0], nblk)
         # ---------------------------------------------------- forces
-        law = PairLaw(estar, g8, mu, cdamp, xt, mur, weps, prm[P_PENDING])
+        law = PairLaw(estar, g8, mu, cdamp, xt, mur, weps, etar, rbound, prm[P_PENDING])
         prm[P_PENDING] = 0.0
         rec = record and s == nsteps
         # flat views for the pair loop (see relax._kernels_pairs)

@@ -19,7 +19,9 @@ friction
 rolling
     Rolling resistance |M_r| ≤ μ_r R* F_n (grains rotate): ``model = "constant"``, the full
     torque against the relative spin; or ``model = "spring"``, an elastic–plastic spring on
-    the per-contact rolling angle (Ai et al. 2011), which can hold a static moment.
+    the per-contact rolling angle (Ai et al. 2011), which can hold a static moment, with
+    ``damping = η_r > 0`` its viscous dashpot (Ai et al.'s type C; none by default, and then
+    no dashpot code in the kernel).
 background_damping
     Viscous drag on every grain: F = -γ m v, M = -γ_r I ω.
 local_damping
@@ -70,6 +72,25 @@ def rolling_spring(effects: frozenset, params: dict) -> bool:
             "is kept beside the Mindlin displacement); add one (mu = 0 is allowed) or use model = 'constant'"
         )
     return spring
+
+
+def rolling_dashpot(effects: frozenset, params: dict) -> bool:
+    """Whether the rolling spring has its dashpot (``effects.rolling.damping`` η_r > 0).
+
+    Raises
+    ------
+    ValueError
+        For a dashpot without the spring model (the constant torque has no rolling angle to
+        damp); the message names the fix.
+    """
+    if "rolling" not in effects or float(params.get("effects.rolling.damping", 0.0)) == 0.0:
+        return False
+    if not declares_rolling_spring(effects, params):
+        raise ValueError(
+            "effects.rolling.damping > 0 is the rolling spring's dashpot: set effects.rolling.model = "
+            "'spring', or damping = 0 with the constant-torque model"
+        )
+    return True
 
 
 def tsuji_alpha(e: float) -> float:

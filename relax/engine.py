@@ -28,7 +28,7 @@ from . import _engine_tables
 from . import _kernels_step as K
 from ._engine_prm import parameter_vector
 from ._kernels_neighbors import build_half_list, remap_history, wrap_into
-from .effects import NORMAL_DAMPING, rolling_spring, rotates
+from .effects import NORMAL_DAMPING, rolling_dashpot, rolling_spring, rotates
 
 
 def spatial_order(positions, radii, box) -> np.ndarray:
@@ -93,8 +93,10 @@ class Engine:
         positions = np.asarray(positions)[self.order]
         radii = np.asarray(radii)[self.order]
         self.roll = "rolling" in self.effects
-        #: the rolling resistance is the elastic–plastic spring (a rolling angle per contact)
-        self.rspr = rolling_spring(self.effects, params)
+        #: the rolling resistance: 1 the elastic–plastic spring (a rolling angle per contact),
+        #: 2 the spring with its dashpot, 0 neither
+        dashpot = rolling_dashpot(self.effects, params)
+        self.rspr = (2 if dashpot else 1) if rolling_spring(self.effects, params) else 0
         # the spring model keeps the tangential history even at μ = 0 (a zero Coulomb cap)
         self.fric = "friction" in self.effects and (mu > 0 or self.rspr)
         #: history columns per list entry: Mindlin displacement (3), and the rolling angle (3)
@@ -556,6 +558,10 @@ class Engine:
                 f"checkpoint: no {', '.join(missing)} (written by an older coordinon version); "
                 "delete it and run without resume"
             )
+        prm = s["prm"]
+        if prm.shape == (K.N_PRM_BEFORE_ETAR,):  # written before the rolling dashpot's slot (appended)
+            prm = np.concatenate([prm, self.prm[K.N_PRM_BEFORE_ETAR :]])
+        s = {**s, "prm": prm}
         for name in ("prm", "stats"):  # their lengths change with the kernels' slots
             if s[name].shape != getattr(self, name).shape:
                 raise ValueError(

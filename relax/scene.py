@@ -45,7 +45,11 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "gamma": ("rate", 0.0),
     },
     "effects.friction": {"mu": ("float", 0.5), "tangential_damping": ("float", 1.0)},
-    "effects.rolling": {"mu_r": ("float", 0.01), "model": ("choice:constant|spring", "constant")},
+    "effects.rolling": {
+        "mu_r": ("float", 0.01),
+        "model": ("choice:constant|spring", "constant"),
+        "damping": ("float", 0.0),
+    },
     "effects.background_damping": {"translational": ("rate", 0.0), "rotational": ("rate", 0.0)},
     "effects.local_damping": {"alpha": ("float", 0.7)},
     "effects.pressure": {"target": ("pressure", 1e5), "max_inertial_number": ("float", 1e-3), "gain": ("float", 1.0)},
@@ -91,6 +95,7 @@ _RANGES = {
     "effects.friction.mu": (0.0, math.inf, True, False, "μ < 0 has no meaning"),
     "effects.friction.tangential_damping": (0.0, math.inf, True, False, ""),
     "effects.rolling.mu_r": (0.0, math.inf, True, False, ""),
+    "effects.rolling.damping": (0.0, 1.0, True, True, "η_r, the rolling dashpot's fraction of critical damping"),
     "effects.background_damping.translational": (0.0, math.inf, True, False, ""),
     "effects.background_damping.rotational": (0.0, math.inf, True, False, ""),
     "effects.local_damping.alpha": (0.0, 1.0, True, False, "Cundall's α must be in [0, 1)"),
@@ -277,6 +282,16 @@ class Scene:
                 "effects.hertz.damping",
                 "a relaxation with no damping at all never reaches static equilibrium",
                 "restitution, tsuji, viscous, or declare [effects.background_damping]/[effects.local_damping]",
+            )
+        if (
+            "rolling" in effects
+            and flat.get("effects.rolling.damping", 0.0) > 0.0
+            and flat.get("effects.rolling.model") != "spring"
+        ):
+            fail(
+                "effects.rolling.damping",
+                "damping > 0 is the rolling spring's dashpot; the constant-torque model has no rolling angle to damp",
+                "model = 'spring', or damping = 0",
             )
         if "friction" in effects and flat["effects.friction.mu"] == 0.0:
             effects.discard("friction")

@@ -284,7 +284,8 @@ def test_cross_pairs_of_an_unsorted_packing_give_the_serial_bits(data_small, mu)
         e.w[:] = np.random.default_rng(4).normal(size=e.w.shape) * 1e-4
         e.step(5)  # tangential springs in the history
     fric = bool(e.fric)
-    law = K.PairLaw(*[float(e.prm[i]) for i in (K.P_ESTAR, K.P_G8, K.P_MU, K.P_DAMP, K.P_XT, K.P_MUR, K.P_WEPS)], 0.0)
+    keys = (K.P_ESTAR, K.P_G8, K.P_MU, K.P_DAMP, K.P_XT, K.P_MUR, K.P_WEPS, K.P_ETAR)
+    law = K.PairLaw(*[float(e.prm[i]) for i in keys], 1.0, 0.0)  # rbound 1: no dashpot
     out = []
     for threaded in (False, True):
         f, tq, stiff, hist = np.zeros_like(e.f), np.zeros_like(e.tq), np.zeros(e.n), e.hist.copy()
