@@ -209,3 +209,16 @@ target = "10 kPa"
             effects__rolling__mu_r=0.1,
             effects__rolling__damping=0.3,
         )
+
+
+@pytest.mark.slow
+def test_two_threads_give_the_serial_bits_with_the_dashpot():
+    """The threaded pair loop passes η_r and the bound's factor flat (relax/_tpl_ppairs.py): the
+    same bits as the serial loop.  Slow: it compiles the threaded kernel of this effect set."""
+    sc = _rlp(n=400, mu=1.0, mu_r=0.1, eta=0.3)
+    one = driver.run(sc, progress=False, max_steps=2_000, threads=1)
+    two = driver.run(sc, progress=False, max_steps=2_000, threads=2)
+    assert one.info["steps_multithreaded"] == 0 and two.info["steps_multithreaded"] > 0
+    for a, b in ((one.positions, two.positions), (one.velocities, two.velocities)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(one.contacts["rolling_torque"], two.contacts["rolling_torque"])
