@@ -8,6 +8,7 @@ Usage::
     .venv/bin/python benchmarks/bench_relax.py --force-balance-only   # only the --long part
     .venv/bin/python benchmarks/bench_relax.py --threads       # threads 1 and 2 beside LAMMPS mpirun -np 1/2
     .venv/bin/python benchmarks/bench_relax.py --tuner         # threads=None's tuner, quiet and loaded
+    .venv/bin/python benchmarks/bench_relax.py --rolling       # step cost of each rolling model, N = 10^4
     .venv/bin/python benchmarks/bench_relax.py --packing big.h5 --steps 100 -o results/relax_n1e6.json
                                                                # relax alone on any packing file
 
@@ -48,6 +49,12 @@ What it measures
 4. ``--tuner``: ``threads=None`` (one thread or two, chosen call by call from wall time) beside
    fixed 1 and 2 threads at N = 10^4, μ = 0 and 0.5, on the quiet machine and beside a busy
    process the script starts (``benchmarks/results/relax_thread_tuner.json``).
+
+5. ``--rolling``: the step cost of each rolling-resistance model on the N = 10^4 packing of
+   ``--threads`` (μ = 0.5, μ_r = 0.03, one thread): none, the constant torque, the spring, the
+   spring with its dashpot (η_r = 0.3), each its own compiled kernel, in alternating segments;
+   per CPU second, with the ratio to the kernel without rolling resistance
+   (``benchmarks/results/relax_rolling.json``).  A user compares what each effect costs.
 
 Results: a table on stdout and ``benchmarks/results/relax.json`` (with the
 machine, its load average -- other jobs share this 2-core machine -- and the
@@ -646,6 +653,70 @@ def force_balance(n: int, mu: float):
     return out
 
 
+#: ``--rolling``: the rolling-resistance variants, each its own compiled kernel (an absent one has no code)
+ROLLING_VARIANTS = (
+    ("no rolling", {}),
+    ("constant torque", {"effects.rolling.model": "constant"}),
+    ("spring", {"effects.rolling.model": "spring"}),
+    ("spring + dashpot 0.3", {"effects.rolling.model": "spring", "effects.rolling.damping": 0.3}),
+)
+
+
+def bench_rolling(n: int = 10000, mu: float = 0.5, mu_r: float = 0.03, steps: int = 400, reps: int = 5) -> dict:
+    """Step cost of each rolling model on one packing (one thread): the segments alternate between
+    the variants, ``reps`` rounds; the median particle-steps per CPU second of each, and its ratio to
+    the kernel without rolling resistance."""
+    from relax import _kernels_step as K
+    from relax.engine import Engine
+
+    p = threads_packing(n)
+    ell = MAT.length_scale_m(float(p.radii.mean()))
+    dt_red = time_step_red(p)
+    engines = {}
+    for name, extra in ROLLING_VARIANTS:
+        params = {
+            "effects.hertz.damping": "tsuji",
+            "effects.hertz.restitution": E_RESTITUTION,
+            "effects.friction.tangential_damping": 1.0,
+            "timestep.fraction": 0.5,
+            "protocol.skin": 0.1,
+            **({"effects.rolling.mu_r": mu_r, **extra} if extra else {}),
+        }
+        eff = frozenset({"hertz", "friction"} | ({"rolling"} if extra else set()))
+        t0 = time.perf_counter()
+        e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True)
+        e.prm[K.P_DTMAX] = dt_red
+        e.prm[K.P_FRAC] = 1e6
+        e.step(10)  # compiles (or loads) the kernel
+        engines[name] = (e, time.perf_counter() - t0)
+    rates = {name: [] for name in engines}
+    loads = []
+    for _ in range(reps):
+        for name, (e, _) in engines.items():
+            c0 = time.process_time()
+            e.step(steps)
+            rates[name].append(n * steps / (time.process_time() - c0))
+        loads.append(os.getloadavg()[0])
+    base = float(np.median(rates["no rolling"]))
+    rows = [
+        {
+            "variant": name,
+            "particle_steps_per_cpu_s": float(np.median(r)),
+            "all": r,
+            "vs_no_rolling": float(np.median(r)) / base,
+            "init_incl_compile_s": engines[name][1],
+            "rspr": int(engines[name][0].rspr),
+        }
+        for name, r in rates.items()
+    ]
+    for row in rows:
+        print(
+            f"N={n} mu={mu} {row['variant']:>22}: {row['particle_steps_per_cpu_s']:.3g} particle-steps/CPU-s "
+            f"({row['vs_no_rolling']:.3f}x of no rolling)"
+        )
+    return {"N": n, "phi": p.phi, "mu": mu, "mu_r": mu_r, "steps": steps, "reps": reps, "load": loads, "rows": rows}
+
+
 def _write_json(res: dict, out: Path) -> None:
     """Write the results ``res`` to ``out`` atomically and say so."""
     with atomic_path(out) as tmp:
@@ -688,10 +759,20 @@ def main(argv=None) -> int:
         "e.g. an N = 10^6 jam; written to -o.  With --threads: the threads table (and LAMMPS) on this "
         "packing instead of --sizes",
     )
+    ap.add_argument(
+        "--rolling",
+        action="store_true",
+        help="the step cost of each rolling-resistance model (none, constant, spring, spring + dashpot), "
+        "N = 10^4, μ = 0.5, one thread (benchmarks/results/relax_rolling.json, or -o)",
+    )
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--lammps-worker":
         return lammps_worker(argv[1:])
     args = ap.parse_args(argv)
+    if args.rolling:
+        res = {"machine_start": machine(), **bench_rolling(), "machine_end": machine()}
+        _write_json(res, args.output or ROOT / "benchmarks" / "results" / "relax_rolling.json")
+        return 0
     if args.packing is not None and not args.threads:
         src = read(args.packing)
         p = Packing(src.positions, src.radii * 1.001, src.box)
