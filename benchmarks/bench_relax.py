@@ -112,17 +112,22 @@ def packing(n: int) -> Packing:
     return Packing(p.positions, p.radii * 1.001, p.box)
 
 
-def _bench_engine(p: Packing, mu: float, dt_red: float, threads: int = 1, adapt: bool = False):
+def _bench_engine(
+    p: Packing, mu: float, dt_red: float, threads: int = 1, adapt: bool = False, rolling: dict | None = None
+):
+    """The benchmarks' engine: Tsuji-damped Hertz (+ Mindlin at μ > 0; + rolling resistance with the
+    ``rolling`` parameters), at the fixed time step ``dt_red``."""
     from relax import _kernels_step as K
     from relax.engine import Engine
 
-    eff = frozenset({"hertz", "friction"} if mu > 0 else {"hertz"})
+    eff = frozenset({"hertz", "friction"} if mu > 0 else {"hertz"}) | ({"rolling"} if rolling else set())
     params = {
         "effects.hertz.damping": "tsuji",
         "effects.hertz.restitution": E_RESTITUTION,
         "effects.friction.tangential_damping": 1.0,
         "timestep.fraction": 0.5,
         "protocol.skin": 0.1,
+        **(rolling or {}),
     }
     ell = MAT.length_scale_m(float(p.radii.mean()))
     e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True, threads=threads, adapt_threads=adapt)
@@ -666,27 +671,12 @@ def bench_rolling(n: int = 10000, mu: float = 0.5, mu_r: float = 0.03, steps: in
     """Step cost of each rolling model on one packing (one thread): the segments alternate between
     the variants, ``reps`` rounds; the median particle-steps per CPU second of each, and its ratio to
     the kernel without rolling resistance."""
-    from relax import _kernels_step as K
-    from relax.engine import Engine
-
     p = threads_packing(n)
-    ell = MAT.length_scale_m(float(p.radii.mean()))
     dt_red = time_step_red(p)
     engines = {}
     for name, extra in ROLLING_VARIANTS:
-        params = {
-            "effects.hertz.damping": "tsuji",
-            "effects.hertz.restitution": E_RESTITUTION,
-            "effects.friction.tangential_damping": 1.0,
-            "timestep.fraction": 0.5,
-            "protocol.skin": 0.1,
-            **({"effects.rolling.mu_r": mu_r, **extra} if extra else {}),
-        }
-        eff = frozenset({"hertz", "friction"} | ({"rolling"} if extra else set()))
         t0 = time.perf_counter()
-        e = Engine(p.positions, p.radii, p.box, eff, params, MAT, ell, mu, sort=True)
-        e.prm[K.P_DTMAX] = dt_red
-        e.prm[K.P_FRAC] = 1e6
+        e = _bench_engine(p, mu, dt_red, rolling={"effects.rolling.mu_r": mu_r, **extra} if extra else None)
         e.step(10)  # compiles (or loads) the kernel
         engines[name] = (e, time.perf_counter() - t0)
     rates = {name: [] for name in engines}
