@@ -144,6 +144,10 @@ def _runs():
         add("viscous_fast_n2000_weak", "fast_bg30000_long", 1.0, 2000, seed, viscous(3e4, FAST))
         stokes = {**viscous(1e5, FAST), BG + "rotational": 1e5 * 10 / 3}
         add("viscous_fast_n2000_stokes", "fast_bg100000_stokes_long", 1.0, 2000, seed, stokes)
+    # the fluid at the paper's N: at N = 2000, mu = 1 it was 0.0045 looser than the dry default
+    # (three seeds, 1.44x the steps); does that survive at N = 10^4, where the dry default is 0.5731?
+    # (2026-12-25)
+    add("viscous_n10k", "fast_bg100000_long", 1.0, 10000, 1, viscous(1e5, FAST))
     # fast servo throughout, lower target pressures
     for I in (1e-2, 3e-2):
         for pt in (1e3, 1e2):
