@@ -17,7 +17,9 @@ stage run to static equilibrium: φ(P), Z(P) -> φ_c, Z_c (P -> 0).
     ... --list                  # the run names of every set
 
 Results are merged into benchmarks/results/rlp_protocol.json (one record per run name;
-a name already there is skipped unless --force).  Runs are deterministic (fixed chunk length).
+a name already there is skipped unless --force).  Runs are deterministic: fixed chunk length,
+and no wall-clock stop (records made before 2026-12-25 ran under the scene's 1 h limit; one
+reached it, see its ``stop_reason``).
 """
 
 from __future__ import annotations
@@ -134,7 +136,7 @@ def _runs():
         add("viscous_fast_n2000", "fast_bg100000_long", 1.0, 2000, seed, viscous(1e5, FAST))
     add("viscous", "fast_bg100000_long", 1.0, 1000, 1, viscous(1e5, FAST))
     # it was 0.005 looser than the default at N = 2000, mu = 1 (two seeds): mu = inf, and a 3x stronger drag
-    for seed in (1, 2):
+    for seed in (1, 2, 3):  # seed 3 added 2026-12-25
         add("viscous_fast_n2000_more", "fast_bg100000_long", MU_INF, 2000, seed, viscous(1e5, FAST))
     add("viscous_fast_n2000_more", "fast_bg300000_long", 1.0, 2000, 1, viscous(3e5, FAST))
     # a weaker drag (3e4 /s: a 0.04 Pa s liquid), and Stokes' rotational drag with the 1e5 /s one:
@@ -388,7 +390,9 @@ def one(name, spec):
     c0 = time.process_time()
     # relax.run in its three steps, to keep the engine for the decompression test below
     state = relax.init(scene)
-    relax.advance(state, progress=False, trace=trace)
+    # no wall-clock stop (the scene's 1 h would end a long run where the machine's load decides, as it
+    # did fast_bg100000_long_mu1_n10000_s1 on 2026-12-25): only stop.max_steps ends a run
+    relax.advance(state, max_wall_time=math.inf, progress=False, trace=trace)
     out = relax.to_packing(state)
     keep["engine"] = state.engine
     wall = time.perf_counter() - t0
