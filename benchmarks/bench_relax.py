@@ -642,7 +642,8 @@ def force_balance(n: int, mu: float):
 
             sc = dataclasses.replace(sc.with_params(input__n=n), n=n)
         t0, c0 = time.perf_counter(), time.process_time()
-        r = relax.run(sc, pk, mu=mu, progress=True)
+        # no wall-clock stop: the scene's 1 h would let the machine's load decide where a long run ends
+        r = relax.run(sc, pk, mu=mu, progress=True, max_wall_time=math.inf)
         out[line] = {
             "N": n,
             "mu": mu,

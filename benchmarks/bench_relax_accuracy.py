@@ -13,6 +13,7 @@ Prints a table and writes ``benchmarks/results/relax_accuracy.json``.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import sys
@@ -34,7 +35,7 @@ def one(scene, p, mu, tol, frac):
     sc = scene.with_params(stop__force_tol=tol, timestep__fraction=frac)
     t0 = time.perf_counter()
     c0 = time.process_time()
-    r = relax.run(sc, p, mu=mu, progress=False, max_steps=MAX_STEPS)
+    r = relax.run(sc, p, mu=mu, progress=False, max_steps=MAX_STEPS, max_wall_time=math.inf)
     return {
         "mu": mu,
         "force_tol": tol,
