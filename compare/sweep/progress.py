@@ -55,26 +55,47 @@ class SweepProgress:
         )
 
 
+def _mu_rank(mu) -> float | None:
+    """A run's μ on one axis for "nearest μ": log10(μ + 10⁻⁴), with ∞ at 10³ (above any finite
+    μ); None for LS runs."""
+    if mu is None:
+        return None
+    mu = math.inf if isinstance(mu, str) else float(mu)  # the index writes ∞ as "inf"
+    return 1e3 if math.isinf(mu) else math.log10(mu + 1e-4)
+
+
 def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
     """Remaining wall time, s.
 
-    Per kind (ls/rcp/rlp) the mean wall time of the finished runs (reused ones
-    included: their files record it); each waiting run costs that mean, each running one the mean less
-    the time it has run already (not below 0); the sum is shared by the workers.
-    ``running`` lists (spec, elapsed seconds) of the running runs.
+    A run is expected to cost the mean wall time of the finished runs (reused ones included: their
+    files record it) most like it: the same kind, N and μ (other seeds) if there are any; else the
+    same kind and N at the nearest μ (an RLP run's cost grows steeply with μ, so the mean over
+    all μ would mislead); else the same kind; else all finished runs.  Each waiting run costs its
+    estimate, each running one the estimate less the time it has run already (not below 0); the
+    sum is shared by the workers.  ``running`` lists (spec, elapsed seconds) of the running runs.
     """
-    walls: dict[str, list] = {}
-    for row in rows_by_id.values():
-        if row["status"] in ("done", "unconverged") and row["wall_s"]:
-            walls.setdefault(row["kind"], []).append(row["wall_s"])
-    if not walls:
+    done = [
+        (row["kind"], row.get("n"), _mu_rank(row.get("mu")), float(row["wall_s"]))
+        for row in rows_by_id.values()
+        if row["status"] in ("done", "unconverged") and row["wall_s"]
+    ]
+    if not done:
         return None
-    overall = sum(sum(v) for v in walls.values()) / sum(len(v) for v in walls.values())
 
-    def mean(spec):
-        w = walls.get(spec.kind)
-        return (sum(w) / len(w)) if w else overall
+    def mean(xs):
+        return sum(xs) / len(xs)
 
-    total = sum(mean(s) for s in waiting_specs)
-    total += sum(max(mean(s) - elapsed, 0.0) for s, elapsed in running)
+    def estimate(spec):
+        rank = _mu_rank(spec.mu)
+        same = [d for d in done if d[0] == spec.kind and d[1] == spec.n]
+        if same and rank is not None and all(d[2] is not None for d in same):
+            gap = min(abs(d[2] - rank) for d in same)
+            return mean([d[3] for d in same if abs(d[2] - rank) == gap])
+        if same:
+            return mean([d[3] for d in same])
+        kind = [d[3] for d in done if d[0] == spec.kind]
+        return mean(kind) if kind else mean([d[3] for d in done])
+
+    total = sum(estimate(s) for s in waiting_specs)
+    total += sum(max(estimate(s) - elapsed, 0.0) for s, elapsed in running)
     return total / max(workers, 1)

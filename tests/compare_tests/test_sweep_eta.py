@@ -1,0 +1,63 @@
+"""The sweep's ETA: which finished runs stand in for a waiting or running one."""
+
+import math
+from types import SimpleNamespace
+
+import pytest
+
+from compare.sweep.progress import eta
+
+
+def spec(kind, n, mu):
+    return SimpleNamespace(kind=kind, n=n, mu=mu)
+
+
+def row(kind, n, mu, wall, status="done"):
+    # as in index.jsonl: ∞ written as "inf", LS runs with mu None
+    return {"kind": kind, "n": n, "mu": "inf" if mu == math.inf else mu, "wall_s": wall, "status": status}
+
+
+ROWS = {
+    "a": row("ls", 1000, None, 10.0),
+    "b": row("ls", 1000, None, 30.0),
+    "c": row("rlp", 1000, 0.1, 100.0),
+    "d": row("rlp", 1000, 1.0, 1000.0),
+    "e": row("rlp", 1000, 1.0, 3000.0, status="unconverged"),
+    "f": row("rcp", 1000, 1.0, 50.0),
+    "g": row("rlp", 2000, 1.0, 9000.0),
+    "h": row("rlp", 1000, 10.0, None, status="pending"),
+    "i": row("rlp", 1000, 0.3, 7.0, status="failed"),
+}
+
+
+def test_no_finished_run_gives_no_eta():
+    assert eta({"h": ROWS["h"]}, [spec("rlp", 1000, 10.0)], [], 2) is None
+
+
+@pytest.mark.parametrize(
+    ("waiting", "expected"),
+    [
+        (spec("rlp", 1000, 1.0), 2000.0),  # the same μ (other seeds): their mean, done and unconverged
+        (spec("rlp", 1000, 10.0), 2000.0),  # nearest μ is 1, not the mean over 0.1 and 1
+        (spec("rlp", 1000, math.inf), 2000.0),  # ∞ lies above every finite μ
+        (spec("rlp", 1000, 0.0), 100.0),  # μ = 0 lies below 0.1
+        (spec("rlp", 1000, 0.03), 100.0),  # log10 axis: 0.03 is nearer 0.1 than 1
+        (spec("ls", 1000, None), 20.0),  # LS: the mean of the LS runs of that N
+        (spec("rcp", 2000, 0.1), 50.0),  # no RCP run at N = 2000: the RCP mean
+        (spec("ls", 4000, None), 20.0),
+    ],
+)
+def test_estimate_comes_from_the_most_similar_finished_runs(waiting, expected):
+    assert eta(ROWS, [waiting], [], 1) == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_kind_with_no_finished_run_costs_the_overall_mean():
+    rows = {k: ROWS[k] for k in ("a", "c")}  # LS 10 s and RLP 100 s
+    assert eta(rows, [spec("rcp", 1000, 1.0)], [], 1) == pytest.approx(55.0, rel=1e-12)
+
+
+def test_running_runs_count_their_remainder_and_workers_share_the_sum():
+    waiting = [spec("rlp", 1000, 0.1), spec("ls", 1000, None)]  # 100 + 20
+    running = [(spec("rlp", 1000, 1.0), 500.0), (spec("rlp", 1000, 0.1), 250.0)]  # 1500 + 0, not -150
+    assert eta(ROWS, waiting, running, 2) == pytest.approx((120.0 + 1500.0) / 2, rel=1e-12)
+    assert eta(ROWS, waiting, running, 0) == pytest.approx(1620.0, rel=1e-12)  # no worker yet: as one
