@@ -183,3 +183,19 @@ def read_checkpoint(path, stage: str, *, fix: str = DEFAULT_FIX) -> tuple[dict, 
     if not isinstance(header, dict):
         raise CheckpointError(f"{path}: not a readable {name} checkpoint (its json header is not an object); {fix}")
     return arrays, header
+
+
+def checkpoint_wall_s(path) -> float:
+    """Seconds the run behind a checkpoint had spent when it was written (its header's
+    ``wall_time_s``), read without its arrays; 0.0 where there is no readable checkpoint of this
+    format (a guide for progress estimates only: :func:`read_checkpoint` decides what resumes)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if _text(f.attrs.get("format")) != CHECKPOINT_FORMAT:
+                return 0.0
+            value = json.loads(_text(f.attrs["json"])).get("wall_time_s", 0.0)
+    except (OSError, KeyError, TypeError, ValueError, AttributeError):
+        return 0.0
+    return float(value) if isinstance(value, (int, float)) and np.isfinite(value) and value > 0 else 0.0

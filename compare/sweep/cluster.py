@@ -231,14 +231,15 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
             # the progress line; a lost connection must not end the loop
             workers_info = poll_workers()
             submit_ready()  # freed slots, and workers that joined since
-            running: dict = {}  # run id -> (spec, seconds since its latest start)
+            running: dict = {}  # run id -> (spec, seconds run: since its latest start, plus its checkpoint's)
             if workers_info is not None:
                 threads = sum(w.get("nthreads", 1) for w in workers_info.values())
                 now = time.time()
                 for f in pending:
                     s = by_key[f.key]
                     if s.id in starts and starts[s.id][-1][0] in workers_info:
-                        running[s.id] = (s, now - starts[s.id][-1][1])
+                        _, t_start, resumed = starts[s.id][-1]
+                        running[s.id] = (s, now - t_start + resumed)
                 # a run waiting for its retry still has its last start on a live worker: keep the newest
                 if len(running) > threads:
                     running = dict(sorted(running.items(), key=lambda kv: kv[1][1])[:threads])
@@ -261,7 +262,8 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
 
 
 def start_events(client, topic) -> dict:
-    """run id -> list of (worker address, start time), one per start of the run, in order."""
+    """run id -> list of (worker address, start time, seconds its checkpoint had run), one per
+    start of the run, in order."""
     out: dict[str, list] = {}
     try:
         events = client.get_events(topic)
@@ -269,5 +271,6 @@ def start_events(client, topic) -> dict:
         return out
     for stamp, msg in events:
         if isinstance(msg, dict) and msg.get("event") == "start":
-            out.setdefault(msg["id"], []).append((msg.get("worker"), float(msg.get("time", stamp))))
+            start = (msg.get("worker"), float(msg.get("time", stamp)), float(msg.get("resumed_s", 0.0)))
+            out.setdefault(msg["id"], []).append(start)
     return out

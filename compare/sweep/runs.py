@@ -192,7 +192,7 @@ def execute_run(
     The files of the runs it depends on (``spec.inputs``) must exist.  An LS
     run with ``spec.source`` (``[generator] packing``) does not call ``runner``:
     :func:`copy_packing` reads and checks that file instead.  With
-    ``event_topic``, a "start" event ``{"id", "worker", "pid", "time"}`` is logged
+    ``event_topic``, a "start" event ``{"id", "worker", "pid", "time", "resumed_s"}`` is logged
     to the scheduler under that topic (the client counts running runs and attempts).
     A run whose finished file is already there returns its row without work.
 
@@ -208,7 +208,11 @@ def execute_run(
         row["resumed"] = True
         return row
     if event_topic is not None:
-        _log_start(event_topic, spec.id)
+        from hardpack.checkpoint import checkpoint_wall_s
+
+        # the time a checkpoint had run already, so that the ETA counts it as spent
+        resumed = checkpoint_wall_s(checkpoint_path(outdir, spec)) if _accepts_checkpoint(runner) else 0.0
+        _log_start(event_topic, spec.id, resumed)
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     if spec.kind == "ls" and spec.source is not None:
@@ -263,7 +267,7 @@ def execute_run(
     return row_from_info(spec, packing.info, outdir)
 
 
-def _log_start(topic: str, run_id: str) -> None:
+def _log_start(topic: str, run_id: str, resumed_s: float = 0.0) -> None:
     try:
         from distributed import get_worker
 
@@ -271,5 +275,13 @@ def _log_start(topic: str, run_id: str) -> None:
     except (ImportError, ValueError):  # not on a Dask worker (e.g. called directly)
         return
     worker.log_event(
-        topic, {"id": run_id, "event": "start", "worker": worker.address, "pid": os.getpid(), "time": time.time()}
+        topic,
+        {
+            "id": run_id,
+            "event": "start",
+            "worker": worker.address,
+            "pid": os.getpid(),
+            "time": time.time(),
+            "resumed_s": float(resumed_s),
+        },
     )

@@ -62,6 +62,11 @@ def cheap_runner(spec):
     return hardpack.Packing(pos, 0.2, BOX, info=info)
 
 
+def checkpointed_runner(spec, checkpoint=None):
+    """cheap_runner for a runner that resumes: takes (and ignores) its checkpoint path."""
+    return cheap_runner(spec)
+
+
 def cheap_analyzer(packing, **options):
     return {
         "N": packing.n,
@@ -542,6 +547,10 @@ def test_pipeline_run_continues_from_its_checkpoint_bit_for_bit(tmp_path):
     ck = tmp_path / "run.ck"
     cut = pipeline_runner(short, checkpoint=ck)
     assert cut.info["steps"] == 400 and not cut.info["converged"] and ck.exists()
+    # what the sweep's start event reports as already spent (the ETA counts it): the cut run's time
+    from hardpack.checkpoint import checkpoint_wall_s
+
+    assert 0.0 < checkpoint_wall_s(ck) <= cut.info["wall_time_s"]
     resumed = pipeline_runner(full, checkpoint=ck)
     straight = pipeline_runner(full)
     assert resumed.info["steps"] == straight.info["steps"] == 800
@@ -555,6 +564,29 @@ def test_pipeline_run_continues_from_its_checkpoint_bit_for_bit(tmp_path):
         fresh = _run_with_checkpoint(pipeline_runner, full, tmp_path)
     assert Path(str(damaged) + ".stale").read_bytes() == b"not a checkpoint"
     assert_allclose(fresh.positions, straight.positions, rtol=0, atol=0)
+
+
+def test_start_event_reports_the_time_a_checkpoint_had_run(tmp_path, client):
+    """The ETA counts a resumed run's checkpointed time as spent: the run's start event carries
+    its checkpoint's wall_time_s (0 for a run without one)."""
+    from compare.sweep.cluster import start_events
+    from compare.sweep.runs import checkpoint_path
+    from hardpack.checkpoint import write_checkpoint
+
+    cfg = parse_sweep(SWEEP.format(relax="", generator="", retries=0).replace("cheap_runner", "checkpointed_runner"))
+    resumed = next(s for s in expand_runs(cfg) if s.id == "rlp_n20_s2_muinf")
+    ck = Path(checkpoint_path(tmp_path, resumed))
+    ck.parent.mkdir(parents=True)
+    write_checkpoint(ck, "relax", {"x": np.zeros(3)}, {"wall_time_s": 4321.5})
+    assert sweep(cfg, tmp_path, client).exit_status == 0
+    assert not ck.exists()  # the finished run removed its checkpoint
+    topics = [t for t in client.get_events() if str(t).startswith("coordinon-sweep-")]
+    seen = {}
+    for t in topics:
+        for rid, starts in start_events(client, t).items():
+            seen.setdefault(rid, []).extend(r for _, _, r in starts)
+    assert 4321.5 in seen[resumed.id]
+    assert all(r == 0.0 for rid, rs in seen.items() if rid != resumed.id for r in rs)
 
 
 def test_only_makes_the_selected_runs_and_their_ls_packings(tmp_path, client):

@@ -103,6 +103,27 @@ def test_shared_layout_envelope_and_bit_exact_round_trip(tmp_path):
         ck.write_checkpoint(path, "sweep", arrays, header)
 
 
+def test_checkpoint_wall_s_reads_the_header_only_and_is_zero_without_a_checkpoint(tmp_path):
+    """The ETA's peek at a checkpoint: its header's wall_time_s for either stage; 0.0 for no
+    file, a file that is not HDF5, a packing file, or a header without a usable time."""
+    from hardpack import checkpoint as ck
+
+    path = tmp_path / "w.ckpt.h5"
+    for stage, wall in (("relax", 1234.5), ("ls", 7.25)):
+        ck.write_checkpoint(path, stage, {"x": np.zeros(3)}, {"wall_time_s": wall, "steps": 9})
+        assert ck.checkpoint_wall_s(path) == wall
+    for header in ({}, {"wall_time_s": "soon"}, {"wall_time_s": float("nan")}, {"wall_time_s": -3.0}):
+        ck.write_checkpoint(path, "relax", {"x": np.zeros(3)}, header)
+        assert ck.checkpoint_wall_s(path) == 0.0, header
+    assert ck.checkpoint_wall_s(tmp_path / "none.ckpt.h5") == 0.0
+    junk = tmp_path / "junk.ckpt.h5"
+    junk.write_bytes(b"not a checkpoint")
+    assert ck.checkpoint_wall_s(junk) == 0.0
+    packing = tmp_path / "packing.h5"
+    read(LS300).write(packing)
+    assert ck.checkpoint_wall_s(packing) == 0.0
+
+
 def _rewrite_attr(path, name, value):
     import h5py
 
