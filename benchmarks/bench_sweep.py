@@ -9,6 +9,7 @@ What a user compares with: running the same runs one after another in a plain Py
     .venv/bin/python benchmarks/bench_sweep.py --seeds 4  # + the seeds knob: accuracy vs cost (~2 min)
     .venv/bin/python benchmarks/bench_sweep.py --single 2000   # + single N=2000 runs (~15 min)
     .venv/bin/python benchmarks/bench_sweep.py --order    # + the queue order on 4 and 16 workers (~2 min)
+    .venv/bin/python benchmarks/bench_sweep.py --no-overhead --eta   # the ETA replayed over docs/*/index.jsonl (< 1 s)
 
 Prints a table and writes ``benchmarks/results/bench_sweep.json`` with the machine
 (``platform``, ``os.cpu_count()``, load average before and after each section); sections not
@@ -189,6 +190,54 @@ def queue_order(workers=(4, 16), scale: float = 1000.0) -> dict:
                         }
                     )
     return {"costs": str(costs_index.relative_to(ROOT)), "sweep": "sweeps/paper-n10000.toml", "rows": rows}
+
+
+def _kind_mean_eta(rows_by_id, spec) -> float:
+    """The ETA's former rule, for comparison: the mean wall time over every finished run of the kind."""
+    walls = [r["wall_s"] for r in rows_by_id.values() if r["kind"] == spec.kind]
+    walls = walls or [r["wall_s"] for r in rows_by_id.values()]
+    return sum(walls) / len(walls)
+
+
+def eta_replay() -> dict:
+    """How far the sweep ETA's estimate of one run is from its outcome, replayed over the committed
+    indexes: each finished relaxation estimated (compare.sweep.progress.eta, one worker, nothing
+    else waiting) from the runs that had finished before it started, against its own wall time;
+    the former rule (the kind's mean over every μ) beside it.  Recorded times only: no run is made,
+    and the machine does not enter."""
+    import math
+    import statistics
+    from types import SimpleNamespace
+
+    from compare.sweep.progress import eta
+
+    out = []
+    for index in sorted((ROOT / "docs").glob("*/index.jsonl")):
+        rows = [json.loads(line) for line in index.read_text().splitlines() if line.strip()]
+        rows = [
+            r
+            for r in rows
+            if r["status"] in ("done", "unconverged") and r["wall_s"] and r["kind"] != "ls" and r["started"]
+        ]
+        logs = {"nearest_mu": [], "kind_mean": []}
+        for r in rows:
+            before = {i: p for i, p in enumerate(rows) if p["finished"] <= r["started"]}
+            if not before:
+                continue
+            spec = SimpleNamespace(kind=r["kind"], n=r["n"], mu=r["mu"])
+            logs["nearest_mu"].append(abs(math.log(eta(before, [spec], [], 1) / r["wall_s"])))
+            logs["kind_mean"].append(abs(math.log(_kind_mean_eta(before, spec) / r["wall_s"])))
+        if not logs["nearest_mu"]:
+            continue
+        row = {"index": str(index.relative_to(ROOT)), "runs": len(logs["nearest_mu"])}
+        for rule, v in logs.items():
+            row[rule] = {
+                "median_factor": math.exp(statistics.median(v)),
+                "mean_abs_ln": statistics.fmean(v),
+                "worst_factor": math.exp(max(v)),
+            }
+        out.append(row)
+    return {"rows": out}
 
 
 def smoke(workers: int = 2) -> dict:
@@ -378,6 +427,12 @@ def main(argv=None) -> int:
         help="also replay the paper-n10000 queue with stand-in runs (1/1000 of its wall times) on 4 and "
         "16 workers, plan order and longest first, against compare.sweep.schedule.estimate (~2 min)",
     )
+    ap.add_argument(
+        "--eta",
+        action="store_true",
+        help="also replay the progress line's ETA over the committed indexes (nearest-μ rule against the "
+        "former kind mean; recorded wall times only, < 1 s)",
+    )
     ap.add_argument("--no-overhead", action="store_true", help="skip the engine-overhead section")
     args = ap.parse_args(argv)
     from _machine import machine  # benchmarks/_machine.py
@@ -446,6 +501,16 @@ def main(argv=None) -> int:
             print(
                 f"{r['workers']:7d} {r['order']:>8} {str(r['hold']):>5} {r['measured_s']:8.2f}s {r['replay_s']:7.2f}s "
                 f"{r['lower_bound_s']:6.2f}s {r['measured_over_replay']:6.3f} {r['as_paper_n10000_h']:10.2f}"
+            )
+    if args.eta:
+        section("eta_replay", eta_replay)
+        print("\nETA replay: one relaxation's estimate against its wall time (factor = exp|ln(est/actual)|)")
+        print(f"{'index':40s} {'runs':>4}  {'nearest-mu median/worst':>23}  {'kind-mean median/worst':>22}")
+        for r in out["eta_replay"]["rows"]:
+            a, b = r["nearest_mu"], r["kind_mean"]
+            print(
+                f"{r['index']:40s} {r['runs']:4d}  {a['median_factor']:10.2f} / {a['worst_factor']:8.1f}  "
+                f"{b['median_factor']:10.2f} / {b['worst_factor']:8.1f}"
             )
     if args.single:
         print(f"\nsingle runs at N={args.single} (one after another, one process):")
