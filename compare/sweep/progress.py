@@ -69,8 +69,8 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
 
     A run is expected to cost the mean wall time of the finished runs (reused ones included: their
     files record it) most like it: the same kind, N and μ (other seeds) if there are any; else the
-    same kind and N at the nearest μ (an RLP run's cost grows steeply with μ, so the mean over
-    all μ would mislead); else the same kind; else all finished runs.  Each waiting run costs its
+    same kind and N at the nearest μ (an RLP run's cost depends strongly, and not monotonically,
+    on μ, so the mean over all μ would mislead); else the same kind; else all finished runs.  Each waiting run costs its
     estimate, each running one the estimate less the time it has run already (not below 0); the
     sum is shared by the workers.  ``running`` lists (spec, elapsed seconds) of the running runs.
     """
