@@ -60,7 +60,7 @@ def _mu_rank(mu) -> float | None:
     μ); None for LS runs."""
     if mu is None:
         return None
-    mu = math.inf if isinstance(mu, str) else float(mu)  # the index writes ∞ as "inf"
+    mu = float(mu)  # the index writes ∞ as "inf"
     return 1e3 if math.isinf(mu) else math.log10(mu + 1e-4)
 
 
@@ -69,10 +69,11 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
 
     A run is expected to cost the mean wall time of the finished runs (reused ones included: their
     files record it) most like it: the same kind, N and μ (other seeds) if there are any; else the
-    same kind and N at the nearest μ (an RLP run's cost depends strongly, and not monotonically,
-    on μ, so the mean over all μ would mislead); else the same kind; else all finished runs.  Each waiting run costs its
-    estimate, each running one the estimate less the time it has run already (not below 0); the
-    sum is shared by the workers.  ``running`` lists (spec, elapsed seconds) of the running runs.
+    same kind and N at the nearest μ (an RLP run's cost depends strongly, and not monotonically, on
+    μ, so the mean over all μ would mislead); else the same kind; else all finished runs.  Each
+    waiting run costs its estimate, each running one the estimate less the time it has run already
+    (not below 0); the sum is shared by the workers.  ``running`` lists (spec, elapsed seconds) of
+    the running runs, the elapsed time including what a resumed run's checkpoint had run.
     """
     done = [
         (row["kind"], row.get("n"), _mu_rank(row.get("mu")), float(row["wall_s"]))
@@ -88,7 +89,7 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
     def estimate(spec):
         rank = _mu_rank(spec.mu)
         same = [d for d in done if d[0] == spec.kind and d[1] == spec.n]
-        if same and rank is not None and all(d[2] is not None for d in same):
+        if same and rank is not None:  # a relaxation: one kind is all LS or all relaxations
             gap = min(abs(d[2] - rank) for d in same)
             return mean([d[3] for d in same if abs(d[2] - rank) == gap])
         if same:
