@@ -234,6 +234,8 @@ def _runs():
         add("n10k", "fast", mu, 10000, 1, {**F, "stop.max_steps": 3_000_000})
         for seed in (1, 2, 3) if mu == 0.1 else (1,):
             add("n10k", "pre1e6", mu, 10000, seed, PRE6)
+    # the high-friction end of the same route (2026-12-25): does a 1 MPa preload survive the unload at mu = inf?
+    add("n10k", "pre1e6", MU_INF, 10000, 1, PRE6)
     add("fastknobs", "fast_rolling0.01", 1.0, 1000, 1, {**F, "effects.rolling.mu_r": 0.01})
     add(
         "fastknobs",
