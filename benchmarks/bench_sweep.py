@@ -199,17 +199,29 @@ def _kind_mean_eta(rows_by_id, spec) -> float:
     return sum(walls) / len(walls)
 
 
+# the prior a user would give with --costs: the committed sweep nearest to each (another N, or
+# the same N without rolling resistance)
+ETA_PRIORS = {
+    "paper-sweep-n10000": "paper-sweep-n2000",
+    "paper-sweep-n2000": "paper-sweep-n10000",
+    "paper-sweep": "paper-sweep-n2000",
+    "paper-sweep-rolling": "paper-sweep",
+}
+
+
 def eta_replay() -> dict:
     """How far the sweep ETA's estimate of one run is from its outcome, replayed over the committed
     indexes: each finished relaxation estimated (compare.sweep.progress.eta, one worker, nothing
     else waiting) from the runs that had finished before it started, against its own wall time;
-    the former rule (the kind's mean over every μ) beside it.  Recorded times only: no run is made,
-    and the machine does not enter."""
+    the former rule (the kind's mean over every μ) beside it, and the ETA with ``--costs`` of
+    another committed sweep (:data:`ETA_PRIORS`: run_costs scales a run of another N by N) as its
+    prior.  Recorded times only: no run is made, and the machine does not enter."""
     import math
     import statistics
     from types import SimpleNamespace
 
     from compare.sweep.progress import eta
+    from compare.sweep.schedule import read_costs, run_costs
 
     out = []
     for index in sorted((ROOT / "docs").glob("*/index.jsonl")):
@@ -219,23 +231,31 @@ def eta_replay() -> dict:
             for r in rows
             if r["status"] in ("done", "unconverged") and r["wall_s"] and r["kind"] != "ls" and r["started"]
         ]
-        logs = {"nearest_mu": [], "kind_mean": []}
-        for r in rows:
-            before = {i: p for i, p in enumerate(rows) if p["finished"] <= r["started"]}
+        specs = [SimpleNamespace(id=r["id"], kind=r["kind"], n=r["n"], mu=r["mu"]) for r in rows]
+        source = ETA_PRIORS.get(index.parent.name)
+        prior = run_costs(specs, read_costs(ROOT / "docs" / source)) if source else None
+        logs = {"nearest_mu": [], "kind_mean": [], "with_costs": []}
+        for r, spec in zip(rows, specs):
+            before = {p["id"]: p for p in rows if p["finished"] <= r["started"]}
             if not before:
                 continue
-            spec = SimpleNamespace(kind=r["kind"], n=r["n"], mu=r["mu"])
             logs["nearest_mu"].append(abs(math.log(eta(before, [spec], [], 1) / r["wall_s"])))
             logs["kind_mean"].append(abs(math.log(_kind_mean_eta(before, spec) / r["wall_s"])))
+            if prior is not None:
+                logs["with_costs"].append(abs(math.log(eta(before, [spec], [], 1, prior) / r["wall_s"])))
         if not logs["nearest_mu"]:
             continue
-        row = {"index": str(index.relative_to(ROOT)), "runs": len(logs["nearest_mu"])}
+        row = {"index": str(index.relative_to(ROOT)), "runs": len(logs["nearest_mu"]), "costs": source}
         for rule, v in logs.items():
-            row[rule] = {
-                "median_factor": math.exp(statistics.median(v)),
-                "mean_abs_ln": statistics.fmean(v),
-                "worst_factor": math.exp(max(v)),
-            }
+            row[rule] = (
+                {
+                    "median_factor": math.exp(statistics.median(v)),
+                    "mean_abs_ln": statistics.fmean(v),
+                    "worst_factor": math.exp(max(v)),
+                }
+                if v
+                else None
+            )
         out.append(row)
     return {"rows": out}
 
@@ -505,12 +525,16 @@ def main(argv=None) -> int:
     if args.eta:
         section("eta_replay", eta_replay)
         print("\nETA replay: one relaxation's estimate against its wall time (factor = exp|ln(est/actual)|)")
-        print(f"{'index':40s} {'runs':>4}  {'nearest-mu median/worst':>23}  {'kind-mean median/worst':>22}")
+        print(
+            f"{'index':40s} {'runs':>4}  {'nearest-mu median/worst':>23}  {'kind-mean median/worst':>22}  "
+            f"{'with --costs median/worst':>25}  costs"
+        )
         for r in out["eta_replay"]["rows"]:
-            a, b = r["nearest_mu"], r["kind_mean"]
+            a, b, c = r["nearest_mu"], r["kind_mean"], r["with_costs"]
+            with_costs = f"{c['median_factor']:12.2f} / {c['worst_factor']:8.1f}" if c else f"{'--':>23}"
             print(
                 f"{r['index']:40s} {r['runs']:4d}  {a['median_factor']:10.2f} / {a['worst_factor']:8.1f}  "
-                f"{b['median_factor']:10.2f} / {b['worst_factor']:8.1f}"
+                f"{b['median_factor']:10.2f} / {b['worst_factor']:8.1f}  {with_costs}  {r['costs'] or ''}"
             )
     if args.single:
         print(f"\nsingle runs at N={args.single} (one after another, one process):")

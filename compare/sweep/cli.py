@@ -207,7 +207,7 @@ def register(subparsers) -> None:
         default=None,
         metavar="INDEX",
         help="an earlier sweep's output folder or index.jsonl whose wall times rank the runs for --order longest "
-        "and --estimate (default: [dask] costs)",
+        "and --estimate, and set the progress ETA (default: [dask] costs)",
     )
     p.add_argument(
         "--estimate",

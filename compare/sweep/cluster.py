@@ -105,7 +105,7 @@ def make_client(config: SweepConfig, scheduler: str | None, workers: int | None)
                 os.environ[k] = v
 
 
-def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank=None, hold=False) -> None:
+def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank=None, hold=False, cost=None) -> None:
     """Submit the runs to Dask and collect them, with progress, until all have ended.
 
     A run is submitted once the runs it depends on have finished (the client
@@ -122,6 +122,8 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
     started the *last* submitted runs first (seed 3's μ = ∞ RLP runs, the longest, on the
     paper-n10000 sweep), so that hours passed before a single line had a point. ``rank`` (run id
     -> priority, :func:`compare.sweep.schedule.priorities`) replaces that order, e.g. longest first.
+    ``cost`` (run id -> an earlier sweep's wall time, s, or None) is the ETA's prior
+    (:func:`compare.sweep.progress.eta`).
     """
     from distributed import wait
 
@@ -252,7 +254,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
                 len(running),
                 len(failed_ids),
                 n_workers,
-                eta(rows, left, list(running.values()), n_workers),
+                eta(rows, left, list(running.values()), n_workers, cost),
             )
     except BaseException:
         for f in pending:

@@ -120,7 +120,8 @@ def run_sweep(
         (:mod:`compare.sweep.schedule`). It changes when runs start, never what they compute.
     costs : path, optional
         An earlier sweep's output folder or ``index.jsonl`` whose wall times rank the runs for
-        ``order = "longest"`` (default ``[dask] costs``).
+        ``order = "longest"`` and are the progress ETA's prior (:func:`~compare.sweep.progress.eta`;
+        default ``[dask] costs``).
     hold : bool, optional
         Submit a run only when a worker thread is free, so that the next free thread takes the
         ready run of highest priority (:func:`~compare.sweep.cluster.drive`). Default: yes when the
@@ -189,10 +190,10 @@ def run_sweep(
                 first = max(rank, key=rank.get)
                 prog.event(f"order {order}: by the wall times of {costs}; first {first}")
             if client is not None:
-                drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank, bool(hold))
+                drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, rank, bool(hold), cost)
             else:
                 with make_client(config, scheduler, workers) as own:
-                    drive(config, specs, todo, rows, outdir, own, runner, analyzer, prog, rank, hold is not False)
+                    drive(config, specs, todo, rows, outdir, own, runner, analyzer, prog, rank, hold is not False, cost)
 
         ordered = [rows[s.id] for s in specs]
         write_index(outdir, ordered)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import statistics
 import sys
 import time
 
@@ -64,29 +65,41 @@ def _mu_rank(mu) -> float | None:
     return 1e3 if math.isinf(mu) else math.log10(mu + 1e-4)
 
 
-def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
+def eta(rows_by_id, waiting_specs, running: list, workers: int, prior: dict | None = None) -> float | None:
     """Remaining wall time, s.
 
-    A run is expected to cost the mean wall time of the finished runs (reused ones included: their
-    files record it) most like it: the same kind, N and μ (other seeds) if there are any; else the
-    same kind and N at the nearest μ (an RLP run's cost depends strongly, and not monotonically, on
-    μ, so the mean over all μ would mislead); else the same kind; else all finished runs.  Each
-    waiting run costs its estimate, each running one the estimate less the time it has run already
-    (not below 0); the sum is shared by the workers.  ``running`` lists (spec, elapsed seconds) of
-    the running runs, the elapsed time including what a resumed run's checkpoint had run.
+    With ``prior`` (run id -> expected wall time in s, or None: an earlier sweep's costs,
+    :func:`compare.sweep.schedule.run_costs` of ``--costs``) a run that has one is expected to cost
+    it times this machine's speed against that sweep: the geometric median (exp of the median log)
+    of wall time / prior over the finished runs that have a prior, 1 while there are none.  Any
+    other run is expected to cost the mean wall time of the finished runs (reused ones included:
+    their files record it) most like it: the same kind, N and μ (other seeds) if there are any;
+    else the same kind and N at the nearest μ (an RLP run's cost depends strongly, and not
+    monotonically, on μ, so the mean over all μ would mislead); else the same kind; else all
+    finished runs.  Each waiting run costs its estimate, each running one the estimate less the
+    time it has run already (not below 0); the sum is shared by the workers.  ``running`` lists
+    (spec, elapsed seconds) of the running runs, the elapsed time including what a resumed run's
+    checkpoint had run.  None while no run has finished and some run has no prior.
     """
-    done = [
-        (row["kind"], row.get("n"), _mu_rank(row.get("mu")), float(row["wall_s"]))
-        for row in rows_by_id.values()
+    prior = prior or {}
+    finished = [
+        (run_id, row)
+        for run_id, row in rows_by_id.items()
         if row["status"] in ("done", "unconverged") and row["wall_s"]
     ]
-    if not done:
-        return None
+    done = [(row["kind"], row.get("n"), _mu_rank(row.get("mu")), float(row["wall_s"])) for _, row in finished]
+    logs = sorted(math.log(float(row["wall_s"]) / prior[i]) for i, row in finished if prior.get(i))
+    speed = math.exp(statistics.median(logs)) if logs else 1.0
 
     def mean(xs):
         return sum(xs) / len(xs)
 
     def estimate(spec):
+        known = prior.get(getattr(spec, "id", None))
+        if known:
+            return known * speed
+        if not done:
+            return None
         rank = _mu_rank(spec.mu)
         same = [d for d in done if d[0] == spec.kind and d[1] == spec.n]
         if same and rank is not None:  # a relaxation: one kind is all LS or all relaxations
@@ -97,6 +110,9 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int) -> float | None:
         kind = [d[3] for d in done if d[0] == spec.kind]
         return mean(kind) if kind else mean([d[3] for d in done])
 
-    total = sum(estimate(s) for s in waiting_specs)
-    total += sum(max(estimate(s) - elapsed, 0.0) for s, elapsed in running)
+    waiting = [estimate(s) for s in waiting_specs]
+    ongoing = [(estimate(s), elapsed) for s, elapsed in running]
+    if None in waiting or any(e is None for e, _ in ongoing):
+        return None
+    total = sum(waiting) + sum(max(e - elapsed, 0.0) for e, elapsed in ongoing)
     return total / max(workers, 1)

@@ -636,9 +636,20 @@ def _starts(markers) -> list:
     return [rid for rid, _, ns in sorted(named, key=lambda x: int(x[2]))]
 
 
-def test_longest_first_starts_the_long_runs_first_with_the_same_results(tmp_path, client):
+def test_longest_first_starts_the_long_runs_first_with_the_same_results(tmp_path, client, monkeypatch):
     """--order longest with an earlier index's wall times: the long runs start first, the files
-    are the plan order's, bit for bit (the order changes when runs start, not what they compute)."""
+    are the plan order's, bit for bit (the order changes when runs start, not what they compute);
+    the same wall times are the ETA's prior."""
+    import compare.sweep.cluster as cluster
+
+    priors = []
+
+    def eta_spy(*args):
+        priors.append(args[4])
+        return cluster_eta(*args)
+
+    cluster_eta = cluster.eta
+    monkeypatch.setattr(cluster, "eta", eta_spy)
     markers = {k: tmp_path / f"markers-{k}" for k in ("plan", "longest")}
     for m in markers.values():
         m.mkdir()
@@ -661,6 +672,10 @@ def test_longest_first_starts_the_long_runs_first_with_the_same_results(tmp_path
                     stream=stream, hold=True)  # fmt: skip
         submitted[order] = spy.calls
         assert res.exit_status == 0
+        # the ETA's prior: each run's wall time in the costs index, or none without --costs
+        assert priors and all(p == ({s.id: 100.0 if s.id in long_runs else 1.0 for s in specs}
+                                    if order == "longest" else None) for p in priors)  # fmt: skip
+        priors.clear()
         out[order] = {r["id"]: (tmp_path / order / r["path"]).read_bytes() for r in res.rows}
         if order == "longest":
             assert f"order longest: by the wall times of {costs}; first rlp_n20_s2_mu0.1" in stream.getvalue()

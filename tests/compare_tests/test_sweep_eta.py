@@ -61,3 +61,30 @@ def test_running_runs_count_their_remainder_and_workers_share_the_sum():
     running = [(spec("rlp", 1000, 1.0), 500.0), (spec("rlp", 1000, 0.1), 250.0)]  # 1500 + 0, not -150
     assert eta(ROWS, waiting, running, 2) == pytest.approx((120.0 + 1500.0) / 2, rel=1e-12)
     assert eta(ROWS, waiting, running, 0) == pytest.approx(1620.0, rel=1e-12)  # no worker yet: as one
+
+
+def test_a_prior_scaled_by_this_machines_speed_stands_in_where_it_has_the_run():
+    """With --costs: a run's earlier wall time times the geometric median of wall/prior over the
+    finished runs (here c: 100/50, d: 1000/500, e: 3000/1000 -> median ratio 2); runs without a
+    prior keep the nearest-μ rule."""
+    prior = {"c": 50.0, "d": 500.0, "e": 1000.0, "x": 30.0, "y": None}
+    x = SimpleNamespace(id="x", kind="rlp", n=1000, mu=1.0)
+    y = SimpleNamespace(id="y", kind="rlp", n=1000, mu=1.0)
+    assert eta(ROWS, [x], [], 1, prior) == pytest.approx(60.0, rel=1e-12)
+    assert eta(ROWS, [y], [], 1, prior) == pytest.approx(2000.0, rel=1e-12)  # the same-μ mean, as without
+    assert eta(ROWS, [x], [(y, 500.0)], 2, prior) == pytest.approx((60.0 + 1500.0) / 2, rel=1e-12)
+
+
+def test_the_speed_is_a_median_so_one_odd_run_does_not_set_it():
+    rows = {k: row("rlp", 1000, 1.0, w) for k, w in (("p", 10.0), ("q", 40.0), ("r", 1e5))}
+    prior = {"p": 10.0, "q": 10.0, "r": 10.0, "x": 100.0}  # ratios 1, 4 and 10⁴
+    assert eta(rows, [SimpleNamespace(id="x", kind="rlp", n=1000, mu=1.0)], [], 1, prior) == pytest.approx(400.0)
+
+
+def test_a_prior_gives_an_eta_before_any_run_has_finished():
+    prior = {"x": 30.0, "z": 70.0}
+    waiting = [SimpleNamespace(id=k, kind="rlp", n=1000, mu=1.0) for k in ("x", "z")]
+    pending = {"h": ROWS["h"]}
+    assert eta(pending, waiting, [], 2, prior) == pytest.approx(50.0, rel=1e-12)  # speed 1 until a run ends
+    # a run that has no prior, and nothing finished to stand in: no ETA yet
+    assert eta(pending, [*waiting, SimpleNamespace(id="w", kind="rlp", n=1000, mu=1.0)], [], 2, prior) is None
