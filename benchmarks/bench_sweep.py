@@ -260,6 +260,57 @@ def eta_replay() -> dict:
     return {"rows": out}
 
 
+# sweeps made in one invocation on one LocalCluster (no run reused, one machine), where each
+# moment's remaining wall time is known from the index
+ETA_TIMELINES = ("paper-sweep", "paper-sweep-rolling")
+
+
+def eta_timeline() -> dict:
+    """The whole sweep's ETA replayed at each moment a run finished, against the wall time that
+    was in fact left: finished runs as the ETA saw them, the running ones with their elapsed
+    times, the waiting ones in the order they started.  The ETA (``compare.sweep.progress.eta``:
+    greedy list scheduling on the workers) beside the sum of the remainders / workers, its former
+    combination; both from the same per-run estimates.  Recorded times only."""
+    import datetime as dt
+    import math
+    import statistics
+    from types import SimpleNamespace
+
+    from compare.sweep.progress import eta
+
+    def t_of(x):
+        return dt.datetime.fromisoformat(x).timestamp()
+
+    out = []
+    for name in ETA_TIMELINES:
+        rows = [json.loads(line) for line in (ROOT / "docs" / name / "index.jsonl").read_text().splitlines()]
+        rows = [r for r in rows if r["started"] and r["finished"] and not r["resumed"]]
+        workers = len({r["worker"] for r in rows})
+        end = max(t_of(r["finished"]) for r in rows)
+        specs = {r["id"]: SimpleNamespace(id=r["id"], kind=r["kind"], n=r["n"], mu=r["mu"]) for r in rows}
+        logs = {"list_scheduling": [], "sum_over_workers": []}
+        for t in sorted({t_of(r["finished"]) for r in rows} - {end}):
+            done = {r["id"]: r for r in rows if t_of(r["finished"]) <= t}
+            running = [
+                (specs[r["id"]], t - t_of(r["started"])) for r in rows if t_of(r["started"]) <= t < t_of(r["finished"])
+            ]
+            waiting = [specs[r["id"]] for r in sorted(rows, key=lambda r: r["started"]) if t_of(r["started"]) > t]
+
+            one = {sp.id: eta(done, [sp], [], 1) for sp in [*waiting, *(sp for sp, _ in running)]}
+            summed = (
+                sum(one[sp.id] for sp in waiting) + sum(max(one[sp.id] - el, 0.0) for sp, el in running)
+            ) / workers
+            left = end - t
+            # an estimate of 0 (every running run past its estimate) counts as 1 s
+            logs["list_scheduling"].append(abs(math.log(max(eta(done, waiting, running, workers), 1.0) / left)))
+            logs["sum_over_workers"].append(abs(math.log(max(summed, 1.0) / left)))
+        row = {"index": f"docs/{name}/index.jsonl", "workers": workers, "moments": len(logs["sum_over_workers"])}
+        for rule, v in logs.items():
+            row[rule] = {"median_factor": math.exp(statistics.median(v)), "worst_factor": math.exp(max(v))}
+        out.append(row)
+    return {"rows": out}
+
+
 def smoke(workers: int = 2) -> dict:
     from compare.sweep import read_index, run_sweep
 
@@ -535,6 +586,17 @@ def main(argv=None) -> int:
             print(
                 f"{r['index']:40s} {r['runs']:4d}  {a['median_factor']:10.2f} / {a['worst_factor']:8.1f}  "
                 f"{b['median_factor']:10.2f} / {b['worst_factor']:8.1f}  {with_costs}  {r['costs'] or ''}"
+            )
+        section("eta_timeline", eta_timeline)
+        print("\nETA over a whole sweep's life, at each finished run, against the time in fact left:")
+        print(
+            f"{'index':40s} {'W':>2} {'moments':>7}  {'list scheduling median/worst':>28}  {'sum/W median/worst':>18}"
+        )
+        for r in out["eta_timeline"]["rows"]:
+            a, b = r["list_scheduling"], r["sum_over_workers"]
+            print(
+                f"{r['index']:40s} {r['workers']:2d} {r['moments']:7d}  {a['median_factor']:15.2f} / {a['worst_factor']:8.1f}  "
+                f"{b['median_factor']:8.2f} / {b['worst_factor']:6.1f}"
             )
     if args.single:
         print(f"\nsingle runs at N={args.single} (one after another, one process):")

@@ -248,6 +248,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
             n_done = sum(r["status"] in ("done", "unconverged") for r in rows.values())
             reused = sum(1 for r in rows.values() if r["resumed"])
             left = [by_key[f.key] for f in pending if by_key[f.key].id not in running] + list(waiting)
+            left.sort(key=lambda x: -rank[x.id])  # the order free workers take them
             prog.status(
                 n_done,
                 reused,

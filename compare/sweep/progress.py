@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import math
 import statistics
 import sys
@@ -76,10 +77,13 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int, prior: dict | No
     their files record it) most like it: the same kind, N and μ (other seeds) if there are any;
     else the same kind and N at the nearest μ (an RLP run's cost depends strongly, and not
     monotonically, on μ, so the mean over all μ would mislead); else the same kind; else all
-    finished runs.  Each waiting run costs its estimate, each running one the estimate less the
-    time it has run already (not below 0); the sum is shared by the workers.  ``running`` lists
-    (spec, elapsed seconds) of the running runs, the elapsed time including what a resumed run's
-    checkpoint had run.  None while no run has finished and some run has no prior.
+    finished runs.  A running run has its estimate left less the time it has run already (not
+    below 0), the elapsed time including what a resumed run's checkpoint had run; ``running`` lists
+    (spec, elapsed seconds).  The ETA is when the last run ends if each of the ``workers`` ends its
+    running run and then takes the next of ``waiting_specs`` (in their order) whenever it is free:
+    about the sum over the workers while many runs wait, and the longest remainder at a sweep's
+    tail, where the sum / workers would promise too soon an end.  Dependencies are not modelled.
+    None while no run has finished and some run has no prior.
     """
     prior = prior or {}
     finished = [
@@ -114,5 +118,10 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int, prior: dict | No
     ongoing = [(estimate(s), elapsed) for s, elapsed in running]
     if None in waiting or any(e is None for e, _ in ongoing):
         return None
-    total = sum(waiting) + sum(max(e - elapsed, 0.0) for e, elapsed in ongoing)
-    return total / max(workers, 1)
+    # each worker first ends its running run, then takes the next waiting run whenever it is free
+    free = [max(e - elapsed, 0.0) for e, elapsed in ongoing]
+    free += [0.0] * max(max(workers, 1) - len(free), 0)
+    heapq.heapify(free)
+    for e in waiting:
+        heapq.heappush(free, heapq.heappop(free) + e)
+    return max(free)

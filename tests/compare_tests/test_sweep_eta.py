@@ -56,11 +56,26 @@ def test_a_kind_with_no_finished_run_costs_the_overall_mean():
     assert eta(rows, [spec("rcp", 1000, 1.0)], [], 1) == pytest.approx(55.0, rel=1e-12)
 
 
-def test_running_runs_count_their_remainder_and_workers_share_the_sum():
-    waiting = [spec("rlp", 1000, 0.1), spec("ls", 1000, None)]  # 100 + 20
-    running = [(spec("rlp", 1000, 1.0), 500.0), (spec("rlp", 1000, 0.1), 250.0)]  # 1500 + 0, not -150
-    assert eta(ROWS, waiting, running, 2) == pytest.approx((120.0 + 1500.0) / 2, rel=1e-12)
-    assert eta(ROWS, waiting, running, 0) == pytest.approx(1620.0, rel=1e-12)  # no worker yet: as one
+def test_running_runs_count_their_remainder_and_the_workers_take_the_waiting_ones():
+    waiting = [spec("rlp", 1000, 0.1), spec("ls", 1000, None)]  # 100 and 20 s
+    running = [(spec("rlp", 1000, 1.0), 500.0), (spec("rlp", 1000, 0.1), 250.0)]  # 1500 s left, and 0 (not -150)
+    # the second worker is free now: it takes both waiting runs (120 s) while the first ends its 1500
+    assert eta(ROWS, waiting, running, 2) == pytest.approx(1500.0, rel=1e-12)
+    assert eta(ROWS, waiting, [], 0) == pytest.approx(120.0, rel=1e-12)  # no worker yet: as one
+    assert eta(ROWS, waiting, [], 1) == pytest.approx(120.0, rel=1e-12)
+
+
+def test_the_eta_is_when_the_last_run_ends_not_the_sum_over_the_workers():
+    """Greedy list scheduling in the waiting runs' order: while many runs wait the ETA is near the
+    sum / workers, at the tail it is the longest run's remainder."""
+    rlp = spec("rlp", 1000, 0.1)  # 100 s each
+    assert eta(ROWS, [rlp] * 8, [], 2) == pytest.approx(400.0, rel=1e-12)  # 800 s on two workers
+    assert eta(ROWS, [rlp] * 3, [], 2) == pytest.approx(200.0, rel=1e-12)  # not 150: one worker runs two
+    long = spec("rlp", 1000, 1.0)  # 2000 s
+    assert eta(ROWS, [long, rlp], [], 2) == pytest.approx(2000.0, rel=1e-12)  # not (2000 + 100) / 2
+    # a free worker takes the next run in the given order: the long one last costs more
+    assert eta(ROWS, [rlp, rlp, rlp, long], [], 2) == pytest.approx(2100.0, rel=1e-12)
+    assert eta(ROWS, [long, rlp, rlp, rlp], [], 2) == pytest.approx(2000.0, rel=1e-12)
 
 
 def test_a_prior_scaled_by_this_machines_speed_stands_in_where_it_has_the_run():
@@ -72,7 +87,8 @@ def test_a_prior_scaled_by_this_machines_speed_stands_in_where_it_has_the_run():
     y = SimpleNamespace(id="y", kind="rlp", n=1000, mu=1.0)
     assert eta(ROWS, [x], [], 1, prior) == pytest.approx(60.0, rel=1e-12)
     assert eta(ROWS, [y], [], 1, prior) == pytest.approx(2000.0, rel=1e-12)  # the same-μ mean, as without
-    assert eta(ROWS, [x], [(y, 500.0)], 2, prior) == pytest.approx((60.0 + 1500.0) / 2, rel=1e-12)
+    assert eta(ROWS, [x], [(y, 500.0)], 2, prior) == pytest.approx(1500.0, rel=1e-12)  # y: 2000 - 500 left
+    assert eta(ROWS, [x, x], [(y, 1950.0)], 1, prior) == pytest.approx(170.0, rel=1e-12)
 
 
 def test_the_speed_is_a_median_so_one_odd_run_does_not_set_it():
@@ -85,6 +101,6 @@ def test_a_prior_gives_an_eta_before_any_run_has_finished():
     prior = {"x": 30.0, "z": 70.0}
     waiting = [SimpleNamespace(id=k, kind="rlp", n=1000, mu=1.0) for k in ("x", "z")]
     pending = {"h": ROWS["h"]}
-    assert eta(pending, waiting, [], 2, prior) == pytest.approx(50.0, rel=1e-12)  # speed 1 until a run ends
+    assert eta(pending, waiting, [], 2, prior) == pytest.approx(70.0, rel=1e-12)  # speed 1 until a run ends
     # a run that has no prior, and nothing finished to stand in: no ETA yet
     assert eta(pending, [*waiting, SimpleNamespace(id="w", kind="rlp", n=1000, mu=1.0)], [], 2, prior) is None
