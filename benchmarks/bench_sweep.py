@@ -10,6 +10,7 @@ What a user compares with: running the same runs one after another in a plain Py
     .venv/bin/python benchmarks/bench_sweep.py --single 2000   # + single N=2000 runs (~15 min)
     .venv/bin/python benchmarks/bench_sweep.py --order    # + the queue order on 4 and 16 workers (~2 min)
     .venv/bin/python benchmarks/bench_sweep.py --no-overhead --eta   # the ETA replayed over docs/*/index.jsonl (< 1 s)
+    .venv/bin/python benchmarks/bench_sweep.py --no-overhead --monitoring   # Dask's monitoring: defaults vs quiet (~3 min)
 
 Prints a table and writes ``benchmarks/results/bench_sweep.json`` with the machine
 (``platform``, ``os.cpu_count()``, load average before and after each section); sections not
@@ -311,6 +312,85 @@ def eta_timeline() -> dict:
     return {"rows": out}
 
 
+def _spin(t_from: float, t_to: float) -> int:
+    """A worker task standing in for a relax run: a nogil numba loop in chunks of about 1 ms until
+    ``t_to`` (epoch s); returns the chunks that ended within [t_from, t_to]."""
+    import numba
+
+    @numba.njit(nogil=True, cache=False)
+    def chunk(n):
+        x = 0.0
+        for i in range(n):
+            x = x * 0.999999 + 1e-3 * (i & 7)
+        return x
+
+    chunk(10)
+    count, sink = 0, 0.0
+    while (now := time.time()) < t_to:
+        sink += chunk(400_000)
+        count += now >= t_from
+    return count + (sink < 0)  # the sum keeps the loop from being optimised away; it is never < 0
+
+
+def monitoring_cost(reps: int = 2, seconds: float = 30.0, workers: int = 2) -> dict:
+    """What Dask's own monitoring costs beside long tasks: a LocalCluster from
+    ``compare.sweep.cluster.make_client`` with Dask's defaults against QUIET_MONITORING, ``workers``
+    workers each running one nogil numba task (:func:`_spin`), alternating, ``reps`` times each.
+    Over a window of ``seconds``: the CPU of this process (client, scheduler, nannies) and of each
+    worker's threads other than the task's, in cores, and the tasks' throughput (chunks/s)."""
+    import psutil
+
+    from compare.sweep import load_sweep
+    from compare.sweep.cluster import make_client
+
+    cfg = load_sweep(ROOT / "sweeps" / "smoke.toml")
+    me = psutil.Process()
+
+    def snap(procs):
+        t = me.cpu_times()
+        threads = [{th.id: th.user_time + th.system_time for th in p.threads()} for p in procs]
+        return time.time(), t.user + t.system, threads
+
+    rows = []
+    for rep in range(reps):
+        for quiet in (False, True):
+            with make_client(cfg, None, workers, quiet=quiet) as client:
+                pids = list(client.run(os.getpid).values())
+                procs = [psutil.Process(pid) for pid in pids]
+                t_from = time.time() + 5.0  # numba compiles the task first
+                t_to = t_from + seconds
+                futs = [
+                    client.submit(_spin, t_from, t_to, pure=False, key=f"spin-{i}-{rep}-{quiet}")
+                    for i in range(workers)
+                ]
+
+                time.sleep(max(t_from - time.time(), 0.0))
+                a = snap(procs)
+                time.sleep(max(t_to - time.time(), 0.0))
+                b = snap(procs)
+                chunks = client.gather(futs)
+            dt = b[0] - a[0]
+            other, task = [], []
+            for x, y in zip(a[2], b[2]):
+                d = {k: v - x.get(k, 0.0) for k, v in y.items()}
+                top = max(d, key=d.get)
+                task.append(d[top] / dt)
+                other.append(sum(v for k, v in d.items() if k != top) / dt)
+            rows.append(
+                {
+                    "monitoring": "quiet" if quiet else "dask defaults",
+                    "rep": rep,
+                    "window_s": dt,
+                    "client_process_cores": (b[1] - a[1]) / dt,
+                    "worker_other_threads_cores": other,
+                    "task_thread_cores": task,
+                    "task_chunks_per_s": [c / seconds for c in chunks],
+                    "loadavg": os.getloadavg(),
+                }
+            )
+    return {"workers": workers, "seconds": seconds, "settings": "compare.sweep.cluster.QUIET_MONITORING", "rows": rows}
+
+
 def smoke(workers: int = 2) -> dict:
     from compare.sweep import read_index, run_sweep
 
@@ -504,6 +584,12 @@ def main(argv=None) -> int:
         help="also replay the progress line's ETA over the committed indexes (nearest-μ rule against the "
         "former kind mean; recorded wall times only, < 1 s)",
     )
+    ap.add_argument(
+        "--monitoring",
+        action="store_true",
+        help="also measure what Dask's monitoring costs beside long tasks: its defaults against "
+        "compare.sweep.cluster.QUIET_MONITORING, alternating, twice each (~3 min)",
+    )
     ap.add_argument("--no-overhead", action="store_true", help="skip the engine-overhead section")
     args = ap.parse_args(argv)
     from _machine import machine  # benchmarks/_machine.py
@@ -598,6 +684,17 @@ def main(argv=None) -> int:
                 f"{r['index']:40s} {r['workers']:2d} {r['moments']:7d}  {a['median_factor']:15.2f} / {a['worst_factor']:8.1f}  "
                 f"{b['median_factor']:8.2f} / {b['worst_factor']:6.1f}"
             )
+    if args.monitoring:
+        section("monitoring", monitoring_cost)
+        print("\nDask's monitoring beside long tasks (cores = CPU s per wall s; one nogil numba task per worker):")
+        print(
+            f"{'monitoring':>14} {'rep':>3} {'client process':>14} {'worker other threads':>20} {'task threads':>12} {'chunks/s':>15}"
+        )
+        for r in out["monitoring"]["rows"]:
+            w = " ".join(f"{x:.4f}" for x in r["worker_other_threads_cores"])
+            t = " ".join(f"{x:.3f}" for x in r["task_thread_cores"])
+            c = " ".join(f"{x:.1f}" for x in r["task_chunks_per_s"])
+            print(f"{r['monitoring']:>14} {r['rep']:3d} {r['client_process_cores']:14.4f} {w:>20} {t:>12} {c:>15}")
     if args.single:
         print(f"\nsingle runs at N={args.single} (one after another, one process):")
         section("single_runs", lambda: single_runs(args.single))

@@ -26,6 +26,21 @@ from .schedule import priorities
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
 
 
+#: Dask's own monitoring in a LocalCluster, made quieter than its defaults (event-loop tick every
+#: 20 ms, statistical profiler every 10 ms, system monitor every 500 ms with disk I/O, the nanny's
+#: memory check every 100 ms).  A sweep's tasks are minutes to hours of numba; those defaults cost
+#: the client process 5.5-6.5 % of a core and each worker process 4.0-4.7 % beside its task,
+#: these 1.0-1.1 % and 0.5 % (``benchmarks/bench_sweep.py --monitoring``; docs/sweeps.md).
+#: A worker over its memory limit is still stopped, within 0.5 s instead of 0.1 s.
+QUIET_MONITORING = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.disk": False,
+    "distributed.worker.memory.monitor-interval": "500ms",
+    "distributed.worker.profile.enabled": False,
+}
+
+
 def worker_env(cores_per_worker: int = 1) -> dict:
     """The worker processes' environment: numba's pool of ``cores_per_worker`` threads, BLAS and OpenMP 1.
 
@@ -57,7 +72,11 @@ def error_text(future) -> tuple[str, str]:
 
 
 @contextlib.contextmanager
-def make_client(config: SweepConfig, scheduler: str | None, workers: int | None):
+def make_client(config: SweepConfig, scheduler: str | None, workers: int | None, quiet: bool = True):
+    """The sweep's Dask client: to ``scheduler`` (else ``[dask] scheduler``) if given, else to a
+    LocalCluster of :func:`local_workers` worker processes with :func:`worker_env`, one task per
+    worker thread at a time, and Dask's monitoring set to :data:`QUIET_MONITORING` (``quiet=False``
+    keeps Dask's defaults, for the benchmark that compares them)."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -74,6 +93,7 @@ def make_client(config: SweepConfig, scheduler: str | None, workers: int | None)
     n_workers, per_worker = local_workers(config, workers)
     env = worker_env(per_worker)
     settings = {
+        **(QUIET_MONITORING if quiet else {}),
         "distributed.scheduler.allowed-failures": config.dask["allowed_failures"],
         # one task per worker thread at a time, so that "running" means running
         "distributed.scheduler.worker-saturation": 1.0,

@@ -30,6 +30,7 @@ from compare.sweep import (
     run_path,
     run_sweep,
 )
+from compare.sweep.cluster import QUIET_MONITORING
 
 BOX = 10.0
 
@@ -397,20 +398,27 @@ def test_cli_with_its_own_local_cluster(tmp_path, capsys):
 
 
 def _worker_pool():
+    import dask
     import numba
 
-    return os.environ["NUMBA_NUM_THREADS"], int(numba.config.NUMBA_NUM_THREADS), os.environ["OMP_NUM_THREADS"]
+    return (
+        os.environ["NUMBA_NUM_THREADS"],
+        int(numba.config.NUMBA_NUM_THREADS),
+        os.environ["OMP_NUM_THREADS"],
+        {k: dask.config.get(k) for k in QUIET_MONITORING},
+    )
 
 
 def test_local_cluster_workers_get_cores_per_worker():
-    """[dask] cores_per_worker reaches the worker processes as numba's pool (workers x cores = the machine)."""
+    """[dask] cores_per_worker reaches the worker processes as numba's pool (workers x cores = the machine),
+    and so does the quieter monitoring of Dask (config set in this process, passed on by the nannies)."""
     from compare.sweep.cluster import make_client
 
     cfg = parse_sweep(SWEEP.format(relax="", generator="", retries=0) + "cores_per_worker = 2\nworkers = 1\n")
     before = os.environ.get("NUMBA_NUM_THREADS")
     with make_client(cfg, None, None) as client:
         pools = list(client.run(_worker_pool).values())
-    assert pools == [("2", 2, "1")]
+    assert pools == [("2", 2, "1", QUIET_MONITORING)]
     assert os.environ.get("NUMBA_NUM_THREADS") == before  # this process's environment is restored
 
 
