@@ -185,17 +185,27 @@ def read_checkpoint(path, stage: str, *, fix: str = DEFAULT_FIX) -> tuple[dict, 
     return arrays, header
 
 
-def checkpoint_wall_s(path) -> float:
-    """Seconds the run behind a checkpoint had spent when it was written (its header's
-    ``wall_time_s``), read without its arrays; 0.0 where there is no readable checkpoint of this
-    format (a guide for progress estimates only: :func:`read_checkpoint` decides what resumes)."""
+def checkpoint_header(path) -> dict | None:
+    """A checkpoint's header (its stage's scalars, e.g. ``steps`` and ``wall_time_s``) with
+    ``"stage"`` added, read without its arrays; None where there is no readable checkpoint of
+    this format.  A guide for progress lines and estimates only: :func:`read_checkpoint` decides
+    what resumes."""
     import h5py
 
     try:
         with h5py.File(path, "r") as f:
             if _text(f.attrs.get("format")) != CHECKPOINT_FORMAT:
-                return 0.0
-            value = json.loads(_text(f.attrs["json"])).get("wall_time_s", 0.0)
+                return None
+            header = json.loads(_text(f.attrs["json"]))
+            stage = _text(f.attrs.get("stage"))
     except (OSError, KeyError, TypeError, ValueError, AttributeError):
-        return 0.0
+        return None
+    return dict(header, stage=stage) if isinstance(header, dict) else None
+
+
+def checkpoint_wall_s(path) -> float:
+    """Seconds the run behind a checkpoint had spent when it was written (its header's
+    ``wall_time_s``), read without its arrays; 0.0 where there is no readable checkpoint of this
+    format (a guide for progress estimates only: :func:`read_checkpoint` decides what resumes)."""
+    value = (checkpoint_header(path) or {}).get("wall_time_s", 0.0)
     return float(value) if isinstance(value, (int, float)) and np.isfinite(value) and value > 0 else 0.0

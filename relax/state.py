@@ -181,7 +181,8 @@ class RelaxState:
         return fr, ke_ratio, perr, ke
 
     def header(self) -> dict:
-        """The checkpoint's JSON header (scalars; ``wall_time_s`` as of now)."""
+        """The checkpoint's JSON header (scalars; ``wall_time_s`` as of now).  ``phi`` and
+        ``pressure_pa`` are the run's state for progress lines; resuming does not read them."""
         return {
             "fingerprint": self.fingerprint,
             "input_digest": self.input_digest,
@@ -192,6 +193,8 @@ class RelaxState:
             "steps": self.engine.steps,
             "compression": self.compression.state(),
             "wall_time_s": self.wall_time_s,
+            "phi": self.engine.phi,
+            "pressure_pa": self.engine.pressure_red * self.scene.material.shear_modulus,
         }
 
 

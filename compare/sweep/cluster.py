@@ -17,8 +17,8 @@ import uuid
 
 from .config import SweepConfig
 from .index import run_path, write_index
-from .progress import eta
-from .runs import execute_run
+from .progress import eta, run_line
+from .runs import _accepts_checkpoint, checkpoint_path, execute_run
 from .schedule import priorities
 
 #: Environment of the worker processes: one thread each for numba, OpenMP and BLAS
@@ -143,7 +143,9 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
     paper-n10000 sweep), so that hours passed before a single line had a point. ``rank`` (run id
     -> priority, :func:`compare.sweep.schedule.priorities`) replaces that order, e.g. longest first.
     ``cost`` (run id -> an earlier sweep's wall time, s, or None) is the ETA's prior
-    (:func:`compare.sweep.progress.eta`).
+    (:func:`compare.sweep.progress.eta`).  Every ``prog.run_interval`` s each running run of a
+    runner that checkpoints gets a line saying where it is, from its latest checkpoint's header
+    (:func:`compare.sweep.progress.run_line`).
     """
     from distributed import wait
 
@@ -160,6 +162,7 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
     by_key: dict = {}
     failed_ids: set = set()
     n_workers = n_slots = 1
+    checkpointed = _accepts_checkpoint(runner)  # a runner without checkpoints has no run lines
 
     def poll_workers() -> dict | None:
         """The scheduler's workers now (address -> info), or None if it does not answer; keeps
@@ -277,6 +280,11 @@ def drive(config, specs, todo, rows, outdir, client, runner, analyzer, prog, ran
                 n_workers,
                 eta(rows, left, list(running.values()), n_workers, cost),
             )
+            if running and checkpointed and prog.runs_due():  # where each running run is, from its checkpoint
+                from hardpack.checkpoint import checkpoint_header
+
+                for rid, (s, elapsed) in sorted(running.items()):
+                    prog.event(run_line(rid, elapsed, checkpoint_header(checkpoint_path(outdir, s))))
     except BaseException:
         for f in pending:
             f.cancel()

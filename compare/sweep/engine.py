@@ -73,6 +73,7 @@ def run_sweep(
     progress: bool = True,
     stream=None,
     interval: float = 2.0,
+    run_interval: float = 60.0,
     only=None,
     order: str | None = None,
     costs=None,
@@ -106,7 +107,9 @@ def run_sweep(
         Draw the report with ``compare.report`` at the end (default ``[analysis] report``),
         from the workers' analysis rows in the index (:mod:`compare.sweep.report`).
     progress : bool
-        Progress lines (every ``interval`` s) and one line per finished or failed run.
+        Progress lines (every ``interval`` s), one line per finished or failed run, and every
+        ``run_interval`` s one line per running run with its step, φ and pressure as of its
+        latest checkpoint (:func:`~compare.sweep.progress.run_line`; runners that checkpoint).
     stream : file, optional
         Where progress goes (default ``sys.stderr``).
     only : iterable of str, optional
@@ -156,7 +159,7 @@ def run_sweep(
     priorities([], specs, order, cost)  # a bad order, or "longest" without costs, fails before any work
     outdir = Path(outdir if outdir is not None else config.output).resolve()
     (outdir / PACKINGS_DIR).mkdir(parents=True, exist_ok=True)
-    prog = SweepProgress(config.name, len(specs), progress, stream, interval)
+    prog = SweepProgress(config.name, len(specs), progress, stream, interval, run_interval)
 
     with output_lock(outdir):
         rows = prepare_rows(outdir, specs, resume, prog.event)

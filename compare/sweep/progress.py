@@ -19,14 +19,26 @@ def clock(seconds: float | None) -> str:
 
 
 class SweepProgress:
-    """Whole-sweep progress lines on a stream, at most one every ``interval`` s (events always)."""
+    """Whole-sweep progress lines on a stream, at most one every ``interval`` s (events always),
+    and one line per running run every ``run_interval`` s (:func:`run_line`)."""
 
-    def __init__(self, name: str, total: int, enabled: bool, stream=None, interval: float = 2.0):
+    def __init__(
+        self, name: str, total: int, enabled: bool, stream=None, interval: float = 2.0, run_interval: float = 60.0
+    ):
         self.name, self.total, self.enabled = name, total, enabled
         self.stream = stream if stream is not None else sys.stderr
-        self.interval = interval
+        self.interval, self.run_interval = interval, run_interval
         self.t0 = time.perf_counter()
         self.last = -math.inf
+        self.last_runs = self.t0  # the first run lines come one run_interval after the start
+
+    def runs_due(self) -> bool:
+        """Whether the running runs' lines are due now (if so, the next interval starts)."""
+        now = time.perf_counter()
+        if not self.enabled or now - self.last_runs < self.run_interval:
+            return False
+        self.last_runs = now
+        return True
 
     def event(self, text: str) -> None:
         if self.enabled:
@@ -55,6 +67,31 @@ class SweepProgress:
             file=self.stream,
             flush=True,
         )
+
+
+def run_line(run_id: str, elapsed_s: float, header: dict | None) -> str:
+    """One running run's line: how long it has run (its checkpoint's time included) and, from
+    its latest checkpoint's header (:func:`hardpack.checkpoint.checkpoint_header`), where it is:
+    a relaxation's step, φ, pressure and compression stage, an LS run's collisions."""
+    text = f"{run_id} running {clock(elapsed_s)}"
+    if not header:
+        return text + ", no checkpoint yet"
+    parts = []
+    if isinstance(header.get("steps"), int):
+        parts.append(f"step {header['steps']:,}".replace(",", " "))
+    if isinstance(header.get("collisions"), int):
+        parts.append(f"{header['collisions']:,} collisions".replace(",", " "))
+    if isinstance(header.get("phi"), float):
+        parts.append(f"phi {header['phi']:.5f}")
+    if isinstance(header.get("pressure_pa"), float):
+        parts.append(f"P {header['pressure_pa']:.4g} Pa")
+    stage = (header.get("compression") or {}).get("stage") if isinstance(header.get("compression"), dict) else None
+    if stage:
+        parts.append(str(stage))
+    wall = header.get("wall_time_s")
+    if isinstance(wall, (int, float)) and math.isfinite(wall):
+        parts.append(f"as of {clock(wall)} into the run")
+    return text + (", " + ", ".join(parts) if parts else "")
 
 
 def _mu_rank(mu) -> float | None:

@@ -68,6 +68,17 @@ def checkpointed_runner(spec, checkpoint=None):
     return cheap_runner(spec)
 
 
+def checkpoint_writing_runner(spec, checkpoint=None):
+    """cheap_runner whose relaxations first write a relax checkpoint saying where they are."""
+    from hardpack.checkpoint import write_checkpoint
+
+    if checkpoint is not None and spec.kind != "ls":
+        os.makedirs(os.path.dirname(checkpoint), exist_ok=True)
+        head = {"steps": 4200, "phi": 0.5, "pressure_pa": 12.5, "compression": {"stage": "servo"}, "wall_time_s": 0.25}
+        write_checkpoint(checkpoint, "relax", {"x": np.zeros(1)}, head)
+    return cheap_runner(spec)
+
+
 def cheap_analyzer(packing, **options):
     return {
         "N": packing.n,
@@ -595,6 +606,30 @@ def test_start_event_reports_the_time_a_checkpoint_had_run(tmp_path, client):
             seen.setdefault(rid, []).extend(r for _, _, r in starts)
     assert 4321.5 in seen[resumed.id]
     assert all(r == 0.0 for rid, rs in seen.items() if rid != resumed.id for r in rs)
+
+
+def test_running_runs_get_a_line_from_their_latest_checkpoint(tmp_path, client):
+    """Every run_interval each running run of a checkpointing runner gets a line with its step,
+    φ and pressure from its checkpoint's header (no line for the LS runs' missing checkpoints
+    beyond "no checkpoint yet", none once the runs have ended)."""
+    text = SWEEP.format(relax="sleep = 0.8", generator="", retries=0).replace(
+        "cheap_runner", "checkpoint_writing_runner"
+    )
+    stream = io.StringIO()
+    res = sweep(parse_sweep(text), tmp_path, client, stream=stream, interval=0.1, run_interval=0.3)
+    assert res.exit_status == 0
+    out = stream.getvalue()
+    lines = [ln for ln in out.splitlines() if " running " in ln and "waiting" not in ln]
+    pat = re.compile(
+        r"^sweep test: (r[cl]p_n20_s[12]_mu[\w.]+) running \d+:\d\d, step 4 200, phi 0\.50000, P 12\.5 Pa, "
+        r"servo, as of 0:00 into the run$"
+    )
+    matched = [pat.match(ln) for ln in lines]
+    assert len(lines) >= 2 and all(m or "no checkpoint yet" in ln for m, ln in zip(matched, lines)), out
+    assert sum(m is not None for m in matched) >= 2
+    quiet = io.StringIO()
+    sweep(parse_sweep(text), tmp_path / "q", client, stream=quiet, progress=False, run_interval=0.3)
+    assert quiet.getvalue() == ""
 
 
 def test_only_makes_the_selected_runs_and_their_ls_packings(tmp_path, client):

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from compare.sweep.progress import eta
+from compare.sweep.progress import eta, run_line
 
 
 def spec(kind, n, mu):
@@ -104,3 +104,18 @@ def test_a_prior_gives_an_eta_before_any_run_has_finished():
     assert eta(pending, waiting, [], 2, prior) == pytest.approx(70.0, rel=1e-12)  # speed 1 until a run ends
     # a run that has no prior, and nothing finished to stand in: no ETA yet
     assert eta(pending, [*waiting, SimpleNamespace(id="w", kind="rlp", n=1000, mu=1.0)], [], 2, prior) is None
+
+
+def test_a_running_runs_line_says_where_it_is_from_its_checkpoint_header():
+    head = {"stage": "relax", "steps": 1234600, "phi": 0.612345678, "pressure_pa": 10023.4,
+            "compression": {"stage": "servo"}, "wall_time_s": 3725.0}  # fmt: skip
+    assert run_line("rlp_n10000_s3_mu0", 3790.0, head) == (
+        "rlp_n10000_s3_mu0 running 1:03:10, step 1 234 600, phi 0.61235, P 1.002e+04 Pa, servo, "
+        "as of 1:02:05 into the run"
+    )
+    ls = {"stage": "ls", "collisions": 20000000, "wall_time_s": 12.0}
+    assert (
+        run_line("ls_n10000_s1", 14.0, ls)
+        == "ls_n10000_s1 running 0:14, 20 000 000 collisions, as of 0:12 into the run"
+    )
+    assert run_line("rcp_n20_s1_mu0", 3.0, None) == "rcp_n20_s1_mu0 running 0:03, no checkpoint yet"

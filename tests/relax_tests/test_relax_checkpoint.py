@@ -122,6 +122,7 @@ def test_checkpoint_wall_s_reads_the_header_only_and_is_zero_without_a_checkpoin
     packing = tmp_path / "packing.h5"
     read(LS300).write(packing)
     assert ck.checkpoint_wall_s(packing) == 0.0
+    assert ck.checkpoint_header(packing) is None and ck.checkpoint_header(junk) is None
 
 
 def _rewrite_attr(path, name, value):
@@ -198,6 +199,12 @@ def test_interrupted_run_continues_bit_for_bit(tmp_path):
     k = (full.info["steps"] // 2) // CHUNK_STEPS * CHUNK_STEPS
     part = relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, max_steps=k)
     assert not part.info["converged"] and part.info["steps"] == k and ck.is_file()
+    # the header says where the run is, for a sweep's progress lines (read without the arrays)
+    from hardpack.checkpoint import checkpoint_header
+
+    head = checkpoint_header(ck)
+    assert head["stage"] == "relax" and head["steps"] == k and head["phi"] == part.info["phi"]
+    assert head["pressure_pa"] == pytest.approx(part.info["pressure"], rel=1e-9)  # Σ F_n r / 3V = tr σ / 3
     done = relax.run(sc, None, mu=0.1, progress=False, checkpoint=ck, resume=True)
     assert done.info["converged"] and not ck.exists()  # removed once converged
     assert_same_bits(done, full)
