@@ -25,6 +25,8 @@ def _cmd_sweep(args) -> int:
         return _cmd_merge(config, args)
     if args.estimate:
         return _cmd_estimate(config, args)
+    if args.status:
+        return _cmd_status(config, args)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     # SIGTERM (kill, SLURM at walltime) ends the sweep like Ctrl-C: futures cancelled, index written.
@@ -61,6 +63,16 @@ def _cmd_sweep(args) -> int:
         + (f"; report {result.report}" if result.report else "")
     )
     return result.exit_status
+
+
+def _cmd_status(config, args) -> int:
+    from .status import sweep_status
+
+    clash = [flag for flag, on in (("--only", args.only), ("--resume", args.resume)) if on]
+    if clash:
+        raise ValueError(f"--status runs nothing, so it takes no {', '.join(clash)}")
+    print("\n".join(sweep_status(config, args.output if args.output is not None else config.output)))
+    return 0
 
 
 def _cmd_estimate(config, args) -> int:
@@ -116,6 +128,7 @@ def _cmd_merge(config, args) -> int:
             ("--scheduler", args.scheduler),
             ("--workers", args.workers is not None),
             ("--estimate", args.estimate),
+            ("--status", args.status),
             ("--order", args.order),
             ("--costs", args.costs),
         )
@@ -208,6 +221,12 @@ def register(subparsers) -> None:
         metavar="INDEX",
         help="an earlier sweep's output folder or index.jsonl whose wall times rank the runs for --order longest "
         "and --estimate, and set the progress ETA (default: [dask] costs)",
+    )
+    p.add_argument(
+        "--status",
+        action="store_true",
+        help="run nothing: print what the output folder holds now (finished, failed and pending runs, "
+        "whether a sweep is writing to it, each running run's step, phi and pressure from its checkpoint)",
     )
     p.add_argument(
         "--estimate",

@@ -291,3 +291,22 @@ def output_lock(outdir: Path):
     finally:
         with contextlib.suppress(OSError):
             fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+def lock_holder(outdir) -> str | None:
+    """``host:pid`` of the sweep writing to ``outdir`` now (it holds ``.sweep.lock``), else None.
+
+    Probes the lock with a shared ``flock`` held for a moment: a sweep that starts in that
+    moment is refused as if another were running, and says so."""
+    import fcntl
+
+    path = Path(outdir) / LOCK_NAME
+    if not path.is_file():
+        return None
+    with open(path) as fh:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            return fh.read().strip() or "another process"
+        fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+    return None

@@ -69,13 +69,12 @@ class SweepProgress:
         )
 
 
-def run_line(run_id: str, elapsed_s: float, header: dict | None) -> str:
-    """One running run's line: how long it has run (its checkpoint's time included) and, from
-    its latest checkpoint's header (:func:`hardpack.checkpoint.checkpoint_header`), where it is:
-    a relaxation's step, φ, pressure and compression stage, an LS run's collisions."""
-    text = f"{run_id} running {clock(elapsed_s)}"
+def checkpoint_text(header: dict | None) -> str:
+    """Where a run is, from its latest checkpoint's header
+    (:func:`hardpack.checkpoint.checkpoint_header`): a relaxation's step, φ, pressure and
+    compression stage, an LS run's collisions, and how far into the run it was written."""
     if not header:
-        return text + ", no checkpoint yet"
+        return "no checkpoint yet"
     parts = []
     if isinstance(header.get("steps"), int):
         parts.append(f"step {header['steps']:,}".replace(",", " "))
@@ -85,13 +84,19 @@ def run_line(run_id: str, elapsed_s: float, header: dict | None) -> str:
         parts.append(f"phi {header['phi']:.5f}")
     if isinstance(header.get("pressure_pa"), float):
         parts.append(f"P {header['pressure_pa']:.4g} Pa")
-    stage = (header.get("compression") or {}).get("stage") if isinstance(header.get("compression"), dict) else None
-    if stage:
-        parts.append(str(stage))
+    compression = header.get("compression")
+    if isinstance(compression, dict) and compression.get("stage"):
+        parts.append(str(compression["stage"]))
     wall = header.get("wall_time_s")
     if isinstance(wall, (int, float)) and math.isfinite(wall):
         parts.append(f"as of {clock(wall)} into the run")
-    return text + (", " + ", ".join(parts) if parts else "")
+    return ", ".join(parts)
+
+
+def run_line(run_id: str, elapsed_s: float, header: dict | None) -> str:
+    """One running run's line: how long it has run (its checkpoint's time included) and where it
+    is (:func:`checkpoint_text`)."""
+    return f"{run_id} running {clock(elapsed_s)}, {checkpoint_text(header)}"
 
 
 def _mu_rank(mu) -> float | None:

@@ -408,6 +408,49 @@ def test_cli_with_its_own_local_cluster(tmp_path, capsys):
     assert "--resume" in capsys.readouterr().err
 
 
+def test_status_says_what_a_folder_holds_without_running_anything(tmp_path, client, capsys):
+    """--status: finished, failed and pending runs, the lock's holder, and a pending run's latest
+    checkpoint (step, φ, pressure, its age); no index: an error that names the folder."""
+    import socket
+
+    from compare.sweep.index import output_lock
+    from compare.sweep.runs import checkpoint_path
+    from compare.sweep.status import sweep_status
+    from hardpack.checkpoint import write_checkpoint
+    from hardpack.cli import main
+
+    path = tmp_path / "s.toml"
+    path.write_text(SWEEP.format(relax="fail_mu = 0.1", generator="", retries=0))
+    cfg = parse_sweep(path.read_text())
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "-o", str(out), "--status"]) == 2
+    assert f"{out}: no index.jsonl, so no sweep has written there" in capsys.readouterr().err
+    sweep(cfg, out, client, only=["*_s1_*"])  # seed 1: 6 done (and its LS), the two at mu = 0.1 fail
+    running = next(s for s in expand_runs(cfg) if s.id == "rlp_n20_s2_muinf")
+    head = {"steps": 4200, "phi": 0.5, "pressure_pa": 12.5, "compression": {"stage": "servo"}, "wall_time_s": 75.0}
+    (out / "checkpoints").mkdir(exist_ok=True)
+    write_checkpoint(checkpoint_path(out, running), "relax", {"x": np.zeros(1)}, head)
+    t_ck = os.path.getmtime(checkpoint_path(out, running))
+    lines = sweep_status(cfg, out, now=t_ck + 7.0)
+    assert lines[0] == (
+        f"sweep test: {out}: 5/14 runs finished (0 unconverged), 2 failed, 7 pending; no sweep is writing to it now"
+    )
+    assert "  rcp_n20_s1_mu0.1: failed: RuntimeError: cheap runner refuses mu=0.1" in lines
+    assert (
+        "  rlp_n20_s2_muinf: step 4 200, phi 0.50000, P 12.5 Pa, servo, as of 1:15 into the run; "
+        "checkpoint written 0:07 ago"
+    ) in lines
+    assert lines[-1] == "  6 pending run(s) without a checkpoint (not started, or too short to write one)"
+    with output_lock(out):  # as while a sweep writes there
+        assert sweep_status(cfg, out)[0].endswith(
+            f"a sweep is writing to it now ({socket.gethostname()}:{os.getpid()})"
+        )
+    assert main(["sweep", str(path), "-o", str(out), "--status"]) == 0
+    assert capsys.readouterr().out.splitlines()[0].endswith("no sweep is writing to it now")
+    assert main(["sweep", str(path), "-o", str(out), "--status", "--resume"]) == 2
+    assert "--status runs nothing, so it takes no --resume" in capsys.readouterr().err
+
+
 def _worker_pool():
     import dask
     import numba
