@@ -124,8 +124,9 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int, prior: dict | No
     (spec, elapsed seconds).  The ETA is when the last run ends if each of the ``workers`` ends its
     running run and then takes the next of ``waiting_specs`` (in their order) whenever it is free:
     about the sum over the workers while many runs wait, and the longest remainder at a sweep's
-    tail, where the sum / workers would promise too soon an end.  Dependencies are not modelled.
-    None while no run has finished and some run has no prior.
+    tail, where the sum / workers would promise the end too early.  Dependencies are not modelled.
+    None while no run has finished and some run has no prior, and while the only runs left are
+    running past their estimates.
     """
     prior = prior or {}
     finished = [
@@ -134,7 +135,7 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int, prior: dict | No
         if row["status"] in ("done", "unconverged") and row["wall_s"]
     ]
     done = [(row["kind"], row.get("n"), _mu_rank(row.get("mu")), float(row["wall_s"])) for _, row in finished]
-    logs = sorted(math.log(float(row["wall_s"]) / prior[i]) for i, row in finished if prior.get(i))
+    logs = [math.log(float(row["wall_s"]) / prior[i]) for i, row in finished if prior.get(i)]
     speed = math.exp(statistics.median(logs)) if logs else 1.0
 
     def mean(xs):
@@ -166,4 +167,6 @@ def eta(rows_by_id, waiting_specs, running: list, workers: int, prior: dict | No
     heapq.heapify(free)
     for e in waiting:
         heapq.heappush(free, heapq.heappop(free) + e)
-    return max(free)
+    end = max(free)
+    # every run left has outlasted its estimate: its end is not known, and 0:00 would be wrong
+    return None if end == 0.0 and ongoing else end

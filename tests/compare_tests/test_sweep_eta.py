@@ -63,6 +63,9 @@ def test_running_runs_count_their_remainder_and_the_workers_take_the_waiting_one
     assert eta(ROWS, waiting, running, 2) == pytest.approx(1500.0, rel=1e-12)
     assert eta(ROWS, waiting, [], 0) == pytest.approx(120.0, rel=1e-12)  # no worker yet: as one
     assert eta(ROWS, waiting, [], 1) == pytest.approx(120.0, rel=1e-12)
+    # runs past their estimates with nothing waiting: the end is not known (not 0:00)
+    assert eta(ROWS, [], [(spec("rlp", 1000, 0.1), 250.0)], 2) is None
+    assert eta(ROWS, [], [], 2) == 0.0
 
 
 def test_the_eta_is_when_the_last_run_ends_not_the_sum_over_the_workers():
