@@ -33,6 +33,19 @@ def data_small():
     return DATA_SMALL
 
 
+@pytest.fixture
+def sigint_handled():
+    """SIGINT raises KeyboardInterrupt in this process and in the processes it starts, for the
+    test's duration, even where pytest inherited an ignored SIGINT (a job started with ``&`` from a
+    non-interactive shell, as a CI script may).  The relax driver, like Unix programs, leaves an
+    ignored SIGINT ignored, so a test that sends one must not depend on how pytest was started."""
+    import signal
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)  # exec resets a handled signal
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 def load_lammps():
     """Import the PyPI ``lammps`` module, preloading the MPICH library the wheel links to.
 

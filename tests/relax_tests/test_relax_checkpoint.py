@@ -263,7 +263,7 @@ _REF: dict = {}
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_signal_then_resume_is_bit_for_bit(tmp_path, sig):
+def test_signal_then_resume_is_bit_for_bit(tmp_path, sig, sigint_handled):
     """SIGINT or SIGTERM a `python -m relax` run: it checkpoints at the next chunk boundary, says
     --resume and exits 130 / 143; --resume then gives the uninterrupted run's bits, in force balance."""
     sc = _scene300(tmp_path, fraction=0.2)  # ~2·10^4 steps, ~0.7 s: time to interrupt it
@@ -299,7 +299,7 @@ def test_signal_then_resume_is_bit_for_bit(tmp_path, sig):
     assert force_balance_ratio(resumed) < float(relax.Scene.from_toml(sc).params["stop.force_tol"])
 
 
-def test_interrupt_in_process_raises_run_interrupted(tmp_path, monkeypatch):
+def test_interrupt_in_process_raises_run_interrupted(tmp_path, monkeypatch, sigint_handled):
     """A SIGINT arriving mid-run is held to the next chunk boundary, then checkpointed and raised."""
     sc = _scene300(tmp_path)
     ck = tmp_path / "i.ckpt.h5"
