@@ -290,6 +290,7 @@ def eta_timeline() -> dict:
         end = max(t_of(r["finished"]) for r in rows)
         specs = {r["id"]: SimpleNamespace(id=r["id"], kind=r["kind"], n=r["n"], mu=r["mu"]) for r in rows}
         logs = {"list_scheduling": [], "sum_over_workers": []}
+        no_eta = 0
         for t in sorted({t_of(r["finished"]) for r in rows} - {end}):
             done = {r["id"]: r for r in rows if t_of(r["finished"]) <= t}
             running = [
@@ -302,10 +303,18 @@ def eta_timeline() -> dict:
                 sum(one[sp.id] for sp in waiting) + sum(max(one[sp.id] - el, 0.0) for sp, el in running)
             ) / workers
             left = end - t
-            # an estimate of 0 (every running run past its estimate) counts as 1 s
-            logs["list_scheduling"].append(abs(math.log(max(eta(done, waiting, running, workers), 1.0) / left)))
-            logs["sum_over_workers"].append(abs(math.log(max(summed, 1.0) / left)))
-        row = {"index": f"docs/{name}/index.jsonl", "workers": workers, "moments": len(logs["sum_over_workers"])}
+            now = eta(done, waiting, running, workers)
+            if now is None:  # "--": only runs past their estimates are left; the sum / workers said 0
+                no_eta += 1
+                continue
+            logs["list_scheduling"].append(abs(math.log(now / left)))
+            logs["sum_over_workers"].append(abs(math.log(max(summed, 1.0) / left)))  # 0 counts as 1 s
+        row = {
+            "index": f"docs/{name}/index.jsonl",
+            "workers": workers,
+            "moments": len(logs["sum_over_workers"]),
+            "moments_without_eta": no_eta,
+        }
         for rule, v in logs.items():
             row[rule] = {"median_factor": math.exp(statistics.median(v)), "worst_factor": math.exp(max(v))}
         out.append(row)
@@ -676,12 +685,14 @@ def main(argv=None) -> int:
         section("eta_timeline", eta_timeline)
         print("\nETA over a whole sweep's life, at each finished run, against the time in fact left:")
         print(
-            f"{'index':40s} {'W':>2} {'moments':>7}  {'list scheduling median/worst':>28}  {'sum/W median/worst':>18}"
+            f"{'index':40s} {'W':>2} {'moments':>7} {'--':>3}  {'list scheduling median/worst':>28}  "
+            f"{'sum/W median/worst':>18}"
         )
         for r in out["eta_timeline"]["rows"]:
             a, b = r["list_scheduling"], r["sum_over_workers"]
             print(
-                f"{r['index']:40s} {r['workers']:2d} {r['moments']:7d}  {a['median_factor']:15.2f} / {a['worst_factor']:8.1f}  "
+                f"{r['index']:40s} {r['workers']:2d} {r['moments']:7d} {r['moments_without_eta']:3d}  "
+                f"{a['median_factor']:15.2f} / {a['worst_factor']:8.1f}  "
                 f"{b['median_factor']:8.2f} / {b['worst_factor']:6.1f}"
             )
     if args.monitoring:
