@@ -15,6 +15,18 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+def _outdir(config, args):
+    """The output folder: ``-o``, else the sweep file's ``[sweep] output``."""
+    return args.output if args.output is not None else config.output
+
+
+def _runs_nothing(what: str, args) -> None:
+    """Refuse the flags that make runs for a command that makes none (``--status``, ``--estimate``)."""
+    clash = [flag for flag, on in (("--only", args.only), ("--resume", args.resume)) if on]
+    if clash:
+        raise ValueError(f"{what} runs nothing, so it takes no {', '.join(clash)}")
+
+
 def _cmd_sweep(args) -> int:
     from . import load_sweep, run_sweep  # looked up when the command runs (tests replace run_sweep)
 
@@ -45,7 +57,7 @@ def _cmd_sweep(args) -> int:
             costs=args.costs,
         )
     except KeyboardInterrupt:
-        outdir = args.output if args.output is not None else config.output
+        outdir = _outdir(config, args)
         again = ["coordinon", "sweep", str(args.sweep_file)] + (["-o", str(args.output)] if args.output else [])
         again += [x for pat in (args.only or []) for x in ("--only", pat)]
         print(
@@ -68,10 +80,8 @@ def _cmd_sweep(args) -> int:
 def _cmd_status(config, args) -> int:
     from .status import sweep_status
 
-    clash = [flag for flag, on in (("--only", args.only), ("--resume", args.resume)) if on]
-    if clash:
-        raise ValueError(f"--status runs nothing, so it takes no {', '.join(clash)}")
-    print("\n".join(sweep_status(config, args.output if args.output is not None else config.output)))
+    _runs_nothing("--status", args)
+    print("\n".join(sweep_status(config, _outdir(config, args))))
     return 0
 
 
@@ -83,9 +93,7 @@ def _cmd_estimate(config, args) -> int:
     from .plan import expand_runs
     from .schedule import estimate_table, format_table, read_costs, run_costs
 
-    clash = [flag for flag, on in (("--only", args.only), ("--resume", args.resume)) if on]
-    if clash:
-        raise ValueError(f"--estimate runs nothing, so it takes no {', '.join(clash)}")
+    _runs_nothing("--estimate", args)
     source = args.costs or config.dask.get("costs") or None
     if source is None:
         raise ValueError(
@@ -108,7 +116,7 @@ def _cmd_estimate(config, args) -> int:
     )
     print(format_table(estimate_table(specs, cost, workers)))
     # the output folder's finished runs: what is left of the sweep
-    index = Path(args.output if args.output is not None else config.output) / INDEX_NAME
+    index = Path(_outdir(config, args)) / INDEX_NAME
     if index.is_file():
         done = {r["id"] for r in read_index(index.parent) if r.get("status") in FINISHED}
         left = len(specs) - len(done & {s.id for s in specs})
@@ -136,7 +144,7 @@ def _cmd_merge(config, args) -> int:
     ]
     if clash:
         raise ValueError(f"--merge runs nothing, so it takes no {', '.join(clash)}; merge first, then run")
-    outdir = args.output if args.output is not None else config.output
+    outdir = _outdir(config, args)
     result = merge_sweeps(
         config,
         outdir,
