@@ -69,6 +69,15 @@ class SweepProgress:
         )
 
 
+def pressure_text(p: float) -> str:
+    """A pressure in Pa as a reader wants it: 4 significant digits in Pa, kPa or MPa
+    (``9998 Pa``, ``10 kPa``, ``1.002 MPa``)."""
+    for scale, unit in ((1e6, "MPa"), (1e3, "kPa")):
+        if abs(p) >= scale:
+            return f"{p / scale:.4g} {unit}"
+    return f"{p:.4g} Pa"
+
+
 def checkpoint_text(header: dict | None) -> str:
     """Where a run is, from its latest checkpoint's header
     (:func:`hardpack.checkpoint.checkpoint_header`): a relaxation's step, φ, pressure and
@@ -83,7 +92,7 @@ def checkpoint_text(header: dict | None) -> str:
     if isinstance(header.get("phi"), float):
         parts.append(f"phi {header['phi']:.5f}")
     if isinstance(header.get("pressure_pa"), float):
-        parts.append(f"P {header['pressure_pa']:.4g} Pa")
+        parts.append(f"P {pressure_text(header['pressure_pa'])}")
     compression = header.get("compression")
     if isinstance(compression, dict) and compression.get("stage"):
         parts.append(str(compression["stage"]))

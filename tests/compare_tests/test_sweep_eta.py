@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from compare.sweep.progress import eta, run_line
+from compare.sweep.progress import eta, pressure_text, run_line
 
 
 def spec(kind, n, mu):
@@ -113,8 +113,7 @@ def test_a_running_runs_line_says_where_it_is_from_its_checkpoint_header():
     head = {"stage": "relax", "steps": 1234600, "phi": 0.612345678, "pressure_pa": 10023.4,
             "compression": {"stage": "servo"}, "wall_time_s": 3725.0}  # fmt: skip
     assert run_line("rlp_n10000_s3_mu0", 3790.0, head) == (
-        "rlp_n10000_s3_mu0 running 1:03:10, step 1 234 600, phi 0.61235, P 1.002e+04 Pa, servo, "
-        "as of 1:02:05 into the run"
+        "rlp_n10000_s3_mu0 running 1:03:10, step 1 234 600, phi 0.61235, P 10.02 kPa, servo, as of 1:02:05 into the run"
     )
     ls = {"stage": "ls", "collisions": 20000000, "wall_time_s": 12.0}
     assert (
@@ -122,3 +121,10 @@ def test_a_running_runs_line_says_where_it_is_from_its_checkpoint_header():
         == "ls_n10000_s1 running 0:14, 20 000 000 collisions, as of 0:12 into the run"
     )
     assert run_line("rcp_n20_s1_mu0", 3.0, None) == "rcp_n20_s1_mu0 running 0:03, no checkpoint yet"
+
+
+@pytest.mark.parametrize(
+    ("p", "text"), [(12.5, "12.5 Pa"), (9998.0, "9.998 kPa"), (1e4, "10 kPa"), (1.0023e6, "1.002 MPa"), (0.0, "0 Pa")]
+)
+def test_pressures_read_in_pa_kpa_or_mpa(p, text):
+    assert pressure_text(p) == text
