@@ -56,10 +56,13 @@ def sweep_status(config, outdir, now: float | None = None) -> list[str]:
     for s in pending:
         ck = checkpoint_path(outdir, s)
         header = checkpoint_header(ck)
+        try:
+            age = now - os.path.getmtime(ck)
+        except OSError:  # no checkpoint, or its run ended and removed it since the header was read
+            header = None
         if header is None:
             idle += 1
             continue
-        age = now - os.path.getmtime(ck)
         lines.append(f"  {s.id}: {checkpoint_text(header)}; checkpoint written {clock(max(age, 0.0))} ago")
     if idle:
         lines.append(f"  {idle} pending run(s) without a checkpoint (not started, or too short to write one)")
